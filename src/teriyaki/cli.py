@@ -1,0 +1,89 @@
+"""The `teriyaki` command line. Bad input: one line `teriyaki: error: FILE:LINE: what`, exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .pddl.errors import TeriyakiError
+
+EXIT_BAD_INPUT = 2
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .domains import resolve_domain
+    from .pddl import Task
+    from .pddl.plan import read_plan
+    from .pddl.validate import validate
+
+    task = Task.from_files(resolve_domain(args.domain), args.problem)
+    result = validate(task, read_plan(args.plan))
+    if args.json:
+        print(json.dumps({"plan": str(args.plan), **result.to_dict()}))
+    elif result.valid:
+        print(f"Plan valid ({result.steps} steps)")
+    else:
+        print(f"Plan invalid: {result.failure}")
+    return 0 if result.valid else 1
+
+
+def _cmd_generate(args: argparse.Namespace) -> int:
+    from .atomic import atomic_write_text
+    from .domains import domain_text, is_builtin
+    from .domains.joint_bar import JointBarConfig, generate, problem_pddl
+
+    if not is_builtin(args.domain) or not str(args.domain).startswith("joint_bar"):
+        raise TeriyakiError(f"{args.domain}: no problem generator for this domain (built-in: joint_bar_macro, "
+                            "joint_bar_no_macro)")
+    try:
+        cfg = JointBarConfig(links=args.links, step=args.step)
+        problems = generate(args.n, args.seed, cfg)
+    except ValueError as e:
+        raise TeriyakiError(str(e)) from None
+    out = Path(args.out)
+    atomic_write_text(out / "domain.pddl", domain_text(args.domain))
+    width = max(5, len(str(args.n)))
+    for i, p in enumerate(problems, start=1):
+        atomic_write_text(out / "problems" / f"problem_{i:0{width}d}.pddl", problem_pddl(p, cfg))
+    print(f"wrote {out / 'domain.pddl'} and {len(problems)} problems in {out / 'problems'}", file=sys.stderr)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="teriyaki", description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    v = sub.add_parser("validate", help="validate a plan; exit 0 valid, 1 invalid, 2 bad input")
+    v.add_argument("domain", help="domain file or built-in name (joint_bar_macro, joint_bar_no_macro)")
+    v.add_argument("problem")
+    v.add_argument("plan")
+    v.add_argument("--json", action="store_true", help="print the verdict as one JSON object")
+    v.set_defaults(func=_cmd_validate)
+
+    g = sub.add_parser("generate", help="write random problems of a built-in domain family")
+    g.add_argument("--domain", required=True, help="joint_bar_macro or joint_bar_no_macro")
+    g.add_argument("--n", type=int, required=True, help="number of distinct problems")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--out", required=True, help="output folder (gets domain.pddl and problems/)")
+    g.add_argument("--links", type=int, default=4, help="links in the chain (default 4)")
+    g.add_argument("--step", type=int, default=15, help="angle step in degrees (default 15)")
+    g.set_defaults(func=_cmd_generate)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except TeriyakiError as e:
+        print(f"teriyaki: error: {e}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("teriyaki: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,13 @@
+"""The PDDL engine: parsing (via the `pddl` library), grounding, the simulator, plans, validation.
+
+This package is the ground floor: it imports nothing else of teriyaki.
+"""
+
+from .errors import PDDLError, PlanError, TeriyakiError
+from .syntax import DomainModel, ProblemModel, load_domain, load_domain_text, load_problem, load_problem_text
+from .task import GroundAction, State, Task
+
+__all__ = [
+    "DomainModel", "GroundAction", "PDDLError", "PlanError", "ProblemModel", "State", "Task", "TeriyakiError",
+    "load_domain", "load_domain_text", "load_problem", "load_problem_text",
+]

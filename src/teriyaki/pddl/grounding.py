@@ -1,0 +1,167 @@
+"""Grounding with static-fact pruning.
+
+A predicate that no effect changes is *static*: its true facts are known from `:init` alone. We use the
+static atoms of a conjunctive condition as a database join to enumerate only the bindings that can ever
+satisfy it. That is what makes the joint_bar MACRO domain cheap: its `forall (?js ?a5 ?a6 ?a7 ?a8)`
+effects would be 3 x 24^4 tuples if enumerated, but the chain `angle-before a5 a6, a6 a7, a7 a8` admits
+24, and the join finds exactly those.
+
+Ground formulas are nested tuples, hashable so that equal effect conditions merge:
+    ("true",) ("false",) ("atom", i) ("not", g) ("and", (g, ...)) ("or", (g, ...))
+with `i` the index of a fluent atom; static atoms and equalities are decided while grounding.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+
+from .syntax import And, Atom, Eq, Formula, Not, Or, Quantified
+
+GTRUE = ("true",)
+GFALSE = ("false",)
+Binding = dict[str, str]
+
+
+def conjuncts(f: Formula) -> list[Formula]:
+    """Top-level conjuncts of a formula (flattening nested `and`)."""
+    if isinstance(f, And):
+        return [c for a in f.args for c in conjuncts(a)]
+    return [f]
+
+
+class StaticIndex:
+    """The static facts, indexed by predicate and by which argument positions are known."""
+
+    def __init__(self, facts: set[tuple[str, ...]]) -> None:
+        self.facts = facts
+        self._by_pred: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+        for f in facts:
+            self._by_pred[f[0]].append(f[1:])
+        self._cache: dict[tuple[str, tuple[int, ...]], dict[tuple[str, ...], list[tuple[str, ...]]]] = {}
+
+    def match(self, pred: str, known: tuple[tuple[int, str], ...]) -> list[tuple[str, ...]]:
+        positions = tuple(p for p, _ in known)
+        key = (pred, positions)
+        table = self._cache.get(key)
+        if table is None:
+            table = defaultdict(list)
+            for args in self._by_pred.get(pred, ()):
+                table[tuple(args[p] for p in positions)].append(args)
+            self._cache[key] = table
+        return table.get(tuple(v for _, v in known), [])
+
+
+class Grounder:
+    def __init__(self, static_preds: set[str], static: StaticIndex, objects_of_type: dict[str, list[str]],
+                 atom_id: Callable[[tuple[str, ...]], int]) -> None:
+        self.static_preds = static_preds
+        self.static = static
+        self.objects_of_type = objects_of_type
+        self.typed_sets = {t: set(objs) for t, objs in objects_of_type.items()}
+        self.atom_id = atom_id
+
+    # ------------------------------------------------------------ bindings
+    def bindings(self, variables: tuple[tuple[str, str], ...], condition: Formula,
+                 fixed: Binding) -> Iterator[Binding]:
+        """Every binding of `variables` (extending `fixed`) consistent with the static atoms that the
+        condition requires positively at top level, and with the variables' types."""
+        var_types = dict(variables)
+        atoms = [c for c in conjuncts(condition) if isinstance(c, Atom) and c.pred in self.static_preds
+                 and any(a in var_types for a in c.args)]
+        yield from self._join(atoms, dict(fixed), var_types)
+
+    def _join(self, atoms: list[Atom], binding: Binding, var_types: dict[str, str]) -> Iterator[Binding]:
+        if not atoms:
+            free = [v for v in var_types if v not in binding]
+            domains = [self.objects_of_type.get(var_types[v], []) for v in free]
+            for values in itertools.product(*domains):
+                yield {**binding, **dict(zip(free, values))}
+            return
+        # Most constrained atom first: the one with the most arguments already known.
+        best = max(range(len(atoms)), key=lambda i: sum(a in binding or a[0] != "?" for a in atoms[i].args))
+        atom, rest = atoms[best], atoms[:best] + atoms[best + 1:]
+        known = tuple((p, binding.get(a, a)) for p, a in enumerate(atom.args) if a in binding or a[0] != "?")
+        for args in self.static.match(atom.pred, known):
+            new = dict(binding)
+            ok = True
+            for a, value in zip(atom.args, args):
+                if a[0] != "?":
+                    continue
+                bound = new.get(a)
+                if bound is None:
+                    t = var_types.get(a)
+                    if t is not None and value not in self.typed_sets.get(t, ()):
+                        ok = False
+                        break
+                    new[a] = value
+                elif bound != value:
+                    ok = False
+                    break
+            if ok:
+                yield from self._join(rest, new, var_types)
+
+    # ------------------------------------------------------------ formulas
+    def ground(self, f: Formula, b: Binding) -> tuple:
+        """Ground `f` under binding `b`, deciding static atoms and equalities now."""
+        if isinstance(f, Atom):
+            args = tuple(b.get(a, a) for a in f.args)
+            if f.pred in self.static_preds:
+                return GTRUE if (f.pred, *args) in self.static.facts else GFALSE
+            return ("atom", self.atom_id((f.pred, *args)))
+        if isinstance(f, Eq):
+            return GTRUE if b.get(f.left, f.left) == b.get(f.right, f.right) else GFALSE
+        if isinstance(f, Not):
+            g = self.ground(f.arg, b)
+            return GFALSE if g == GTRUE else GTRUE if g == GFALSE else ("not", g)
+        if isinstance(f, And):
+            return _and(self.ground(a, b) for a in f.args)
+        if isinstance(f, Or):
+            return _or(self.ground(a, b) for a in f.args)
+        if isinstance(f, Quantified):
+            names = [v for v, _ in f.variables]
+            domains = [self.objects_of_type.get(t, []) for _, t in f.variables]
+            parts = (self.ground(f.body, {**b, **dict(zip(names, vals))}) for vals in itertools.product(*domains))
+            return _and(parts) if f.universal else _or(parts)
+        raise TypeError(f"not a formula: {f!r}")
+
+
+def _and(parts) -> tuple:
+    out = []
+    for g in parts:
+        if g == GFALSE:
+            return GFALSE
+        if g == GTRUE:
+            continue
+        out.extend(g[1] if g[0] == "and" else (g,))
+    if not out:
+        return GTRUE
+    return out[0] if len(out) == 1 else ("and", tuple(dict.fromkeys(out)))
+
+
+def _or(parts) -> tuple:
+    out = []
+    for g in parts:
+        if g == GTRUE:
+            return GTRUE
+        if g == GFALSE:
+            continue
+        out.extend(g[1] if g[0] == "or" else (g,))
+    if not out:
+        return GFALSE
+    return out[0] if len(out) == 1 else ("or", tuple(dict.fromkeys(out)))
+
+
+def evaluate(g: tuple, state: int) -> bool:
+    """Truth of a ground formula in a state (a bit set over fluent atoms)."""
+    kind = g[0]
+    if kind == "atom":
+        return bool(state >> g[1] & 1)
+    if kind == "and":
+        return all(evaluate(x, state) for x in g[1])
+    if kind == "or":
+        return any(evaluate(x, state) for x in g[1])
+    if kind == "not":
+        return not evaluate(g[1], state)
+    return kind == "true"

@@ -1,0 +1,365 @@
+"""The ground task and THE simulator: `applicable_actions`, `is_applicable`, `apply`, `is_goal`.
+
+A state is a Python int used as a bit set over the task's fluent atoms: compact, hashable, and
+set operations are single machine-level big-int operations. Everything in teriyaki that needs PDDL
+semantics (validator, planners, decoder mask, SPEM) calls these methods; there is no other copy.
+
+Semantics (PDDL 2.1 / ADL): every effect condition is evaluated in the pre-state, then deletes are
+applied before adds (an atom both deleted and added ends up true).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+from typing import NewType
+
+from .grounding import GFALSE, GTRUE, Grounder, StaticIndex, conjuncts, evaluate
+from .syntax import (
+    ActionSchema,
+    Atom,
+    DomainModel,
+    Effect,
+    Eq,
+    Formula,
+    Not,
+    ProblemModel,
+    Quantified,
+    load_domain,
+    load_problem,
+)
+
+State = NewType("State", int)
+
+
+class Condition:
+    """A ground condition: positive/negative literal masks plus, only when needed, a general formula."""
+
+    __slots__ = ("pos", "neg", "rest")
+
+    def __init__(self, g: tuple) -> None:
+        self.pos = self.neg = 0
+        rest = []
+        for c in (g[1] if g[0] == "and" else (g,)) if g != GTRUE else ():
+            if c[0] == "atom":
+                self.pos |= 1 << c[1]
+            elif c[0] == "not" and c[1][0] == "atom":
+                self.neg |= 1 << c[1][1]
+            else:
+                rest.append(c)
+        self.rest: tuple | None = ("and", tuple(rest)) if rest else None
+
+    def holds(self, s: int) -> bool:
+        return (s & self.pos) == self.pos and not s & self.neg and (self.rest is None or evaluate(self.rest, s))
+
+
+class CondEffect:
+    __slots__ = ("cond", "add", "delete")
+
+    def __init__(self, cond: Condition, add: int, delete: int) -> None:
+        self.cond, self.add, self.delete = cond, add, delete
+
+
+class GroundAction:
+    """One applicable-in-principle instance of an action schema."""
+
+    __slots__ = ("id", "name", "args", "pre", "add", "delete", "cond_effects", "_trigger_mask", "_triggered",
+                 "_always")
+
+    def __init__(self, id: int, name: str, args: tuple[str, ...], pre: Condition, add: int, delete: int,
+                 cond_effects: list[CondEffect]) -> None:
+        self.id, self.name, self.args, self.pre = id, name, args, pre
+        self.add, self.delete, self.cond_effects = add, delete, cond_effects
+        # Index conditional effects by one positive atom of their condition, so that `apply` only
+        # looks at the few whose trigger is true (joint_bar: 48 effects, 2 triggers true per state).
+        self._trigger_mask = 0
+        self._triggered: dict[int, list[CondEffect]] = {}
+        self._always: list[CondEffect] = []
+        for ce in cond_effects:
+            if ce.cond.pos:
+                bit = ce.cond.pos & -ce.cond.pos
+                self._trigger_mask |= bit
+                self._triggered.setdefault(bit, []).append(ce)
+            else:
+                self._always.append(ce)
+
+    def __str__(self) -> str:
+        return "(" + " ".join((self.name, *self.args)) + ")"
+
+    def __repr__(self) -> str:
+        return f"GroundAction{self}"
+
+
+class Task:
+    """A grounded planning task (domain + problem)."""
+
+    def __init__(self, domain: DomainModel, problem: ProblemModel) -> None:
+        self.domain, self.problem = domain, problem
+        self.objects: dict[str, str] = {**domain.constants, **problem.objects}
+        self.objects_of_type = _objects_of_type(self.objects, domain.types)
+        changed = {e.atom.pred for a in domain.actions.values() for e in a.effects}
+        self.static_predicates = set(domain.predicates) - changed
+        self.static_facts = {(a.pred, *a.args) for a in problem.init if a.pred in self.static_predicates}
+        key = (tuple(self.objects.items()), frozenset(self.static_facts))
+        shared = domain.grounding_cache.get(key)
+        if shared is None:
+            if len(domain.grounding_cache) >= 16:
+                domain.grounding_cache.clear()
+            shared = domain.grounding_cache[key] = _GroundActions(self)
+        self.actions: list[GroundAction] = shared.actions
+        self.action_index = shared.action_index
+        self._generator = shared.generator
+        # Problem-specific atoms (init/goal facts no action mentions) extend a copy of the shared table.
+        self.atoms: list[tuple[str, ...]] = list(shared.atoms)
+        self.atom_index: dict[tuple[str, ...], int] = dict(shared.atom_index)
+        self.grounder = Grounder(self.static_predicates, shared.static_index, self.objects_of_type, self.atom_id)
+        self.init = State(sum(1 << self.atom_id((a.pred, *a.args)) for a in sorted(problem.init, key=str)
+                              if a.pred not in self.static_predicates))
+        self.goal = Condition(self.grounder.ground(problem.goal, {}))
+
+    @classmethod
+    def from_files(cls, domain: str | Path | DomainModel, problem: str | Path) -> Task:
+        d = domain if isinstance(domain, DomainModel) else load_domain(domain)
+        return cls(d, load_problem(problem, d))
+
+    def atom_id(self, atom: tuple[str, ...]) -> int:
+        i = self.atom_index.get(atom)
+        if i is None:
+            i = self.atom_index[atom] = len(self.atoms)
+            self.atoms.append(atom)
+        return i
+
+    # ------------------------------------------------------------ the simulator
+    def applicable_actions(self, state: int) -> list[GroundAction]:
+        return self._generator.applicable(state)
+
+    @staticmethod
+    def is_applicable(state: int, action: GroundAction) -> bool:
+        return action.pre.holds(state)
+
+    @staticmethod
+    def apply(state: int, action: GroundAction) -> State:
+        """Successor state; assumes `action` is applicable (check with `is_applicable`)."""
+        add, delete = action.add, action.delete
+        hits = state & action._trigger_mask
+        while hits:
+            bit = hits & -hits
+            hits ^= bit
+            for ce in action._triggered[bit]:
+                if ce.cond.holds(state):
+                    add |= ce.add
+                    delete |= ce.delete
+        for ce in action._always:
+            if ce.cond.holds(state):
+                add |= ce.add
+                delete |= ce.delete
+        return State((state & ~delete) | add)
+
+    def is_goal(self, state: int) -> bool:
+        return self.goal.holds(state)
+
+    def successors(self, state: int) -> Iterator[tuple[GroundAction, State]]:
+        for a in self._generator.applicable(state):
+            yield a, self.apply(state, a)
+
+    # ------------------------------------------------------------ conversions
+    def facts(self, state: int) -> list[tuple[str, ...]]:
+        """The fluent atoms true in `state`, as (predicate, arg, ...) tuples, in atom order."""
+        out, i = [], 0
+        while state:
+            if state & 1:
+                out.append(self.atoms[i])
+            state >>= 1
+            i += 1
+        return out
+
+    def state_from_facts(self, facts: Iterable[tuple[str, ...]]) -> State:
+        s = 0
+        for f in facts:
+            if f[0] in self.static_predicates:
+                continue
+            s |= 1 << self.atom_id(tuple(f))
+        return State(s)
+
+    def holds(self, state: int, atom: tuple[str, ...]) -> bool:
+        if atom[0] in self.static_predicates:
+            return atom in self.static_facts
+        i = self.atom_index.get(atom)
+        return i is not None and bool(state >> i & 1)
+
+    def find_action(self, name: str, args: tuple[str, ...]) -> GroundAction | None:
+        return self.action_index.get((name, tuple(args)))
+
+    # ------------------------------------------------------------ explanations (validator, SPEM logs)
+    def unsatisfied(self, f: Formula, binding: dict[str, str], state: int) -> list[str]:
+        """The literals of `f` (under `binding`) that are false in `state`, ground and printable."""
+        out = []
+        for c in conjuncts(f):
+            if not self._true(c, binding, state):
+                out.append(_show(c, binding))
+        return out
+
+    def _true(self, f: Formula, b: dict[str, str], state: int) -> bool:
+        return evaluate(Grounder.ground(self.grounder, f, b), state)
+
+    def goal_unsatisfied(self, state: int) -> list[str]:
+        return self.unsatisfied(self.problem.goal, {}, state)
+
+
+def _variables(e: Effect) -> set[str]:
+    """Variables an effect mentions (its own quantified ones included)."""
+    found = set(e.atom.args)
+    stack: list[Formula] = [e.condition]
+    while stack:
+        f = stack.pop()
+        if isinstance(f, Atom):
+            found.update(f.args)
+        elif isinstance(f, Eq):
+            found.update((f.left, f.right))
+        elif isinstance(f, Not):
+            stack.append(f.arg)
+        elif isinstance(f, Quantified):
+            stack.append(f.body)
+        else:
+            stack.extend(f.args)
+    return {v for v in found if v.startswith("?")}
+
+
+def _show(f: Formula, b: dict[str, str]) -> str:
+    if isinstance(f, Atom):
+        return str(Atom(f.pred, tuple(b.get(a, a) for a in f.args)))
+    if isinstance(f, Eq):
+        return str(Eq(b.get(f.left, f.left), b.get(f.right, f.right)))
+    if isinstance(f, Not):
+        return f"(not {_show(f.arg, b)})"
+    text = str(f)
+    for var, val in sorted(b.items(), key=lambda kv: -len(kv[0])):
+        text = text.replace(var, val)
+    return text
+
+
+def _objects_of_type(objects: dict[str, str], types: dict[str, str | None]) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {t: [] for t in types}
+    out["object"] = []
+    for o, t in objects.items():
+        seen = set()
+        while t is not None and t not in seen:
+            seen.add(t)
+            out.setdefault(t, []).append(o)
+            t = types.get(t, "object") if t != "object" else None
+    return out
+
+
+class _GroundActions:
+    """The ground actions of a domain over given objects and static facts, with their atom table."""
+
+    def __init__(self, task: Task) -> None:
+        self.atoms: list[tuple[str, ...]] = []
+        self.atom_index: dict[tuple[str, ...], int] = {}
+        self.static_index = StaticIndex(task.static_facts)
+        self.grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id)
+        self.actions: list[GroundAction] = []
+        for schema in task.domain.actions.values():
+            self._ground_schema(schema)
+        self.action_index = {(a.name, a.args): a for a in self.actions}
+        self.generator = _SuccessorGenerator(self.actions)
+
+    def atom_id(self, atom: tuple[str, ...]) -> int:
+        i = self.atom_index.get(atom)
+        if i is None:
+            i = self.atom_index[atom] = len(self.atoms)
+            self.atoms.append(atom)
+        return i
+
+    def _ground_schema(self, schema: ActionSchema) -> None:
+        g = self.grounder
+        # An effect's grounding depends only on the parameters it mentions: ground it once per
+        # distinct value of those (joint_bar MACRO: 3 forall groundings per schema instead of 288).
+        params = [p for p, _ in schema.parameters]
+        effect_plans = [(e, [p for p in params if p in _variables(e)], {}) for e in schema.effects]
+        for b in g.bindings(schema.parameters, schema.precondition, {}):
+            pre = g.ground(schema.precondition, b)
+            if pre == GFALSE:
+                continue
+            add = delete = 0
+            conditional: dict[tuple, list[int]] = {}
+            for e, outer, cache in effect_plans:
+                key = tuple(b[v] for v in outer)
+                ground = cache.get(key)
+                if ground is None:
+                    ground = cache[key] = self._ground_effect(e, b)
+                for cond, bit in ground:
+                    if cond == GTRUE:
+                        add, delete = (add | bit, delete) if e.is_add else (add, delete | bit)
+                    else:
+                        slot = conditional.setdefault(cond, [0, 0])
+                        slot[0 if e.is_add else 1] |= bit
+            effects = [CondEffect(Condition(c), a, d) for c, (a, d) in conditional.items()]
+            args = tuple(b[p] for p, _ in schema.parameters)
+            self.actions.append(GroundAction(len(self.actions), schema.name, args, Condition(pre), add, delete,
+                                             effects))
+
+    def _ground_effect(self, e: Effect, b: dict[str, str]) -> list[tuple[tuple, int]]:
+        out = []
+        for b2 in self.grounder.bindings(e.variables, e.condition, b) if e.variables else (b,):
+            cond = self.grounder.ground(e.condition, b2)
+            if cond != GFALSE:
+                out.append((cond, 1 << self.atom_id((e.atom.pred, *(b2.get(x, x) for x in e.atom.args)))))
+        return out
+
+
+class _SuccessorGenerator:
+    """A trie over positive precondition atoms (cf. Fast Downward's successor generator).
+
+    Atoms required by many actions sit near the root, so one membership test discards a whole
+    subtree; on joint_bar MACRO a state visits a few dozen nodes instead of testing ~1200 actions.
+    """
+
+    __slots__ = ("root",)
+
+    def __init__(self, actions: list[GroundAction]) -> None:
+        counts: Counter[int] = Counter()
+        for a in actions:
+            counts.update(_bits(a.pre.pos))
+        rank = {bit: (-n, bit) for bit, n in counts.items()}
+        items = [(sorted(_bits(a.pre.pos), key=rank.__getitem__), a) for a in actions]
+        self.root = self._build(items, 0)
+
+    def _build(self, items: list[tuple[list[int], GroundAction]], depth: int) -> tuple:
+        sure, check, groups = [], [], {}
+        for bits, a in items:
+            if len(bits) == depth:
+                (check if a.pre.neg or a.pre.rest is not None else sure).append(a)
+            else:
+                groups.setdefault(bits[depth], []).append((bits, a))
+        children = tuple((bit, self._build(g, depth + 1)) for bit, g in groups.items())
+        return (tuple(sure), tuple(check), children)
+
+    def applicable(self, s: int) -> list[GroundAction]:
+        out: list[GroundAction] = []
+        stack = [self.root]
+        while stack:
+            sure, check, children = stack.pop()
+            out.extend(sure)
+            for a in check:
+                if not s & a.pre.neg and (a.pre.rest is None or evaluate(a.pre.rest, s)):
+                    out.append(a)
+            for bit, child in children:
+                if s & bit:
+                    stack.append(child)
+        out.sort(key=_action_id)
+        return out
+
+
+def _action_id(a: GroundAction) -> int:
+    return a.id
+
+
+def _bits(mask: int) -> list[int]:
+    out = []
+    while mask:
+        bit = mask & -mask
+        out.append(bit)
+        mask ^= bit
+    return out
