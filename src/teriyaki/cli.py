@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -51,6 +52,52 @@ def _cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_solve(args: argparse.Namespace) -> int:
+    from .domains import resolve_domain
+    from .pddl import Task
+    from .pddl.plan import format_plan, write_plan
+    from .planners import PLANNERS, NoPlan, PlannerTimeout
+
+    task = Task.from_files(resolve_domain(args.domain), args.problem)
+    try:
+        if args.planner == "external":
+            from .planners.external import run_command
+
+            if not args.planner_cmd:
+                raise TeriyakiError("--planner external needs --planner-cmd 'TEMPLATE with {domain} {problem} [{plan}]'")
+            result = run_command(task, args.planner_cmd, args.timeout)
+        else:
+            result = PLANNERS[args.planner](task, time_limit=args.timeout)
+    except PlannerTimeout as e:
+        print(f"teriyaki: no plan: {e}", file=sys.stderr)
+        return 1
+    except NoPlan as e:
+        print(f"teriyaki: no plan: {e}", file=sys.stderr)
+        return 1
+    if result.plan is None:
+        print("teriyaki: no plan: the problem is unsolvable (search space exhausted)", file=sys.stderr)
+        return 1
+    sys.stdout.write(format_plan(result.plan))
+    if args.output:
+        write_plan(args.output, result.plan)
+    print(f"{args.planner}: {len(result.plan)} steps, {result.seconds:.3f} s, {result.expanded} expanded",
+          file=sys.stderr)
+    return 0
+
+
+def _cmd_dataset_build(args: argparse.Namespace) -> int:
+    from .data.build import BuildConfig, build_dataset
+
+    cfg = BuildConfig(domain=args.domain, n=args.n, out=Path(args.out), seed=args.seed, planner=args.planner,
+                      exclude=[Path(p) for p in args.exclude], workers=args.workers, executor=args.executor,
+                      timeout=args.timeout, n_validation=args.validation, n_test=args.test, links=args.links,
+                      step=args.step)
+    m = build_dataset(cfg, progress=not args.quiet)
+    print(f"{args.out}: {m['counts']} pairs; {m['status']}; mean plan length {m['mean_plan_length']['train']:.3f}; "
+          f"{m['timings']['build_s_this_run']} s", file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="teriyaki", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -61,6 +108,36 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("plan")
     v.add_argument("--json", action="store_true", help="print the verdict as one JSON object")
     v.set_defaults(func=_cmd_validate)
+
+    s = sub.add_parser("solve", help="solve a problem with a symbolic planner; the IPC plan goes to stdout")
+    s.add_argument("domain", help="domain file or built-in name")
+    s.add_argument("problem")
+    s.add_argument("--planner", choices=["bfs", "gbfs", "fd", "external"], default="bfs",
+                   help="bfs: optimal; gbfs: fast satisficing; fd: Fast Downward; external: --planner-cmd")
+    s.add_argument("--planner-cmd", help="external planner command template, e.g. 'probe -d {domain} -i {problem} "
+                   "-o {plan}' (without {plan} the plan is read from its stdout)")
+    s.add_argument("--timeout", type=float, default=None, help="seconds")
+    s.add_argument("-o", "--output", help="also write the plan to this file")
+    s.set_defaults(func=_cmd_solve)
+
+    ds = sub.add_parser("dataset", help="build training data sets").add_subparsers(dest="dataset_cmd", required=True)
+    b = ds.add_parser("build", help="generate, solve, validate and split problem->plan pairs (resumable)")
+    b.add_argument("--domain", required=True, help="joint_bar_macro or joint_bar_no_macro")
+    b.add_argument("--n", type=int, required=True, help="pairs in total (train + validation + test)")
+    b.add_argument("--seed", type=int, default=1)
+    b.add_argument("--planner", choices=["bfs", "gbfs", "fd"], default="bfs", help="teacher (bfs: optimal)")
+    b.add_argument("--out", required=True)
+    b.add_argument("--exclude", action="append", default=[], metavar="DIR",
+                   help="never include a problem equal to one in DIR (e.g. ../shared/reference/test/problems)")
+    b.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    b.add_argument("--executor", choices=["local", "ray"], default="local")
+    b.add_argument("--timeout", type=float, default=60.0, help="seconds per problem")
+    b.add_argument("--validation", type=int, default=500, help="validation pairs (default 500)")
+    b.add_argument("--test", type=int, default=500, help="test pairs (default 500)")
+    b.add_argument("--links", type=int, default=4)
+    b.add_argument("--step", type=int, default=15)
+    b.add_argument("--quiet", action="store_true", help="no progress bar")
+    b.set_defaults(func=_cmd_dataset_build)
 
     g = sub.add_parser("generate", help="write random problems of a built-in domain family")
     g.add_argument("--domain", required=True, help="joint_bar_macro or joint_bar_no_macro")

@@ -37,7 +37,7 @@ class StaticIndex:
     def __init__(self, facts: set[tuple[str, ...]]) -> None:
         self.facts = facts
         self._by_pred: dict[str, list[tuple[str, ...]]] = defaultdict(list)
-        for f in facts:
+        for f in sorted(facts):  # sorted: grounding order (action ids) must not depend on hash seeds
             self._by_pred[f[0]].append(f[1:])
         self._cache: dict[tuple[str, tuple[int, ...]], dict[tuple[str, ...], list[tuple[str, ...]]]] = {}
 

@@ -366,7 +366,13 @@ def _convert_domain(lib: _LibDomain, text: str, file: str | None) -> DomainModel
     constants = {str(c.name): (sorted(c.type_tags) or ["object"])[0] for c in lib.constants}
     conv.objects = constants
     actions: dict[str, ActionSchema] = {}
-    for a in lib.actions:
+    lowered = _strip_comments(text).lower()
+
+    def source_position(a) -> tuple[int, str]:  # the library keeps actions in a set: restore file order
+        m = re.search(r"\(:action\s+" + re.escape(str(a.name).lower()) + r"(?![\w\-])", lowered)
+        return (m.start() if m else len(lowered), str(a.name))
+
+    for a in sorted(lib.actions, key=source_position):
         params = conv.typed(a.parameters, {})
         scope = dict(params)
         actions[str(a.name)] = ActionSchema(

@@ -31,6 +31,7 @@ from .syntax import (
 )
 
 State = NewType("State", int)
+_SUCCESSOR_CACHE_LIMIT = 2_000_000  # states; ~0.5 GB for joint_bar, whose whole space is ~3e5 states
 
 
 class Condition:
@@ -110,6 +111,7 @@ class Task:
         self.actions: list[GroundAction] = shared.actions
         self.action_index = shared.action_index
         self._generator = shared.generator
+        self._successors = shared.successor_cache
         # Problem-specific atoms (init/goal facts no action mentions) extend a copy of the shared table.
         self.atoms: list[tuple[str, ...]] = list(shared.atoms)
         self.atom_index: dict[tuple[str, ...], int] = dict(shared.atom_index)
@@ -155,6 +157,18 @@ class Task:
                 add |= ce.add
                 delete |= ce.delete
         return State((state & ~delete) | add)
+
+    def successor_states(self, state: int) -> tuple[int, ...]:
+        """Distinct successor states, in action order, memoised: problems that share objects and static
+        facts share the cache (a data set or a test set explores one state space again and again)."""
+        succ = self._successors.get(state)
+        if succ is None:
+            if len(self._successors) >= _SUCCESSOR_CACHE_LIMIT:
+                self._successors.clear()
+            apply = self.apply
+            succ = self._successors[state] = tuple(dict.fromkeys(apply(state, a) for a in
+                                                                 self._generator.applicable(state)))
+        return succ
 
     def is_goal(self, state: int) -> bool:
         return self.goal.holds(state)
@@ -264,6 +278,7 @@ class _GroundActions:
             self._ground_schema(schema)
         self.action_index = {(a.name, a.args): a for a in self.actions}
         self.generator = _SuccessorGenerator(self.actions)
+        self.successor_cache: dict[int, tuple[int, ...]] = {}
 
     def atom_id(self, atom: tuple[str, ...]) -> int:
         i = self.atom_index.get(atom)

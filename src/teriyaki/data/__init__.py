@@ -1,0 +1,1 @@
+"""Data sets of problem -> plan pairs: generate, solve, validate, split, write JSONL (resumable)."""

@@ -1,0 +1,27 @@
+"""Symbolic planners, all on the shared simulator, in a registry of plain functions (pyperplan style).
+
+Each takes `(task, state=None, time_limit=None)` and returns a `SearchResult`; `state` lets SPEM and
+the neural planner's fallback plan from any state, not only the initial one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from ..pddl import Task
+from .base import Deadline, NoPlan, PlannerTimeout, SearchResult
+from .bfs import bfs
+from .gbfs import gbfs
+
+
+def _fd(task: Task, state: int | None = None, time_limit: float | None = None) -> SearchResult:
+    from .external import fast_downward
+
+    if state is not None and state != task.init:
+        raise NoPlan("the Fast Downward adapter plans from the problem's initial state only")
+    return fast_downward(task, time_limit)
+
+
+PLANNERS: dict[str, Callable[..., SearchResult]] = {"bfs": bfs, "gbfs": gbfs, "fd": _fd}
+
+__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerTimeout", "SearchResult", "bfs", "gbfs"]
