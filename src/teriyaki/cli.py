@@ -64,7 +64,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             from .planners.external import run_command
 
             if not args.planner_cmd:
-                raise TeriyakiError("--planner external needs --planner-cmd 'TEMPLATE with {domain} {problem} [{plan}]'")
+                raise TeriyakiError("--planner external needs --planner-cmd 'TEMPLATE with {domain} {problem} "
+                                    "[{plan}]'")
             result = run_command(task, args.planner_cmd, args.timeout)
         else:
             result = PLANNERS[args.planner](task, time_limit=args.timeout)

@@ -36,31 +36,35 @@ class ValidationResult:
 
 def validate(task: Task, plan: Sequence[Step]) -> ValidationResult:
     state = task.init
-    schemas = task.domain.actions
     for i, step in enumerate(plan, start=1):
-        schema = schemas.get(step.name)
-
-        def fail(kind: str, message: str, unsat: list[str] | None = None, i: int = i, step: Step = step):
-            return ValidationResult(False, i - 1, Failure(i, step.line or None, kind, message, unsat or []), state)
-
-        if schema is None:
-            return fail("unknown-action", f"unknown action '{step.name}' in {step}")
-        if len(step.args) != len(schema.parameters):
-            return fail("arity", f"action '{step.name}' takes {len(schema.parameters)} arguments, "
-                                 f"got {len(step.args)} in {step}")
-        for arg, (var, typ) in zip(step.args, schema.parameters):
-            if arg not in task.objects:
-                return fail("unknown-object", f"unknown object '{arg}' in {step}")
-            if arg not in task.grounder.typed_sets.get(typ, ()):
-                return fail("type", f"object '{arg}' is not of type '{typ}' (parameter {var}) in {step}")
-        action = task.find_action(step.name, step.args)
-        if action is None or not task.is_applicable(state, action):
-            unsat = task.unsatisfied(schema.precondition, dict(zip((v for v, _ in schema.parameters), step.args)),
-                                     state)
-            return fail("precondition", f"precondition of {step} not satisfied: {' '.join(unsat)}", unsat)
-        state = task.apply(state, action)
+        problem = _step_problem(task, state, step)
+        if problem is not None:
+            kind, message, unsat = problem
+            return ValidationResult(False, i - 1, Failure(i, step.line or None, kind, message, unsat), state)
+        state = task.apply(state, task.find_action(step.name, step.args))
     if not task.is_goal(state):
         unsat = task.goal_unsatisfied(state)
         return ValidationResult(False, len(plan), Failure(None, None, "goal", "goal not satisfied: " + " ".join(unsat),
                                                           unsat), state)
     return ValidationResult(True, len(plan), None, state)
+
+
+def _step_problem(task: Task, state: int, step: Step) -> tuple[str, str, list[str]] | None:
+    """Why `step` cannot be applied in `state` (kind, message, unsatisfied literals), or None if it can."""
+    schema = task.domain.actions.get(step.name)
+    if schema is None:
+        return "unknown-action", f"unknown action '{step.name}' in {step}", []
+    if len(step.args) != len(schema.parameters):
+        n = len(schema.parameters)
+        return "arity", f"action '{step.name}' takes {n} arguments, got {len(step.args)} in {step}", []
+    for arg, (var, typ) in zip(step.args, schema.parameters):
+        if arg not in task.objects:
+            return "unknown-object", f"unknown object '{arg}' in {step}", []
+        if arg not in task.grounder.typed_sets.get(typ, ()):
+            return "type", f"object '{arg}' is not of type '{typ}' (parameter {var}) in {step}", []
+    action = task.find_action(step.name, step.args)
+    if action is None or not task.is_applicable(state, action):
+        binding = dict(zip((v for v, _ in schema.parameters), step.args))
+        unsat = task.unsatisfied(schema.precondition, binding, state)
+        return "precondition", f"precondition of {step} not satisfied: {' '.join(unsat)}", unsat
+    return None
