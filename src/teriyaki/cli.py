@@ -99,6 +99,58 @@ def _cmd_dataset_build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from .model.train import TrainConfig, train
+
+    try:
+        schedule = [int(x) for x in args.schedule.split(",")]
+    except ValueError:
+        raise TeriyakiError(f"--schedule {args.schedule!r}: expected comma-separated pair counts") from None
+    cfg = TrainConfig(data=Path(args.data), out=Path(args.out), schedule=schedule,
+                      init=Path(args.init) if args.init else None, epochs=args.epochs, seed=args.seed,
+                      batch_size=args.batch_size, lr=args.lr, n_layer=args.layers, n_embd=args.embd,
+                      n_head=args.heads, eval_n=args.eval_n)
+    train(cfg, progress=not args.quiet)
+    print(f"model written to {args.out} (metrics.csv, validity.png, snapshots/)", file=sys.stderr)
+    return 0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .domains import resolve_domain
+    from .model.shipped import load_planner
+    from .pddl import Task
+    from .pddl.plan import ipc_line
+
+    domain = resolve_domain(args.domain)
+    task = Task.from_files(domain, args.problem)
+    planner = load_planner(args.domain, domain, args.model, mask=not args.no_mask,
+                           fallback=None if args.no_fallback else "bfs", max_steps=args.max_steps)
+    stream = planner.plan(task)
+    for i, action in enumerate(stream):
+        print(ipc_line(i, action), flush=True)
+    s = stream.summary
+    if args.json:
+        print(json.dumps({"reached_goal": s.reached_goal, "valid": s.valid, "steps": s.steps,
+                          "model_actions": s.model_actions, "fallback_actions": s.fallback_actions,
+                          "stop_reason": s.stop_reason, "first_action_s": s.first_action_s, "total_s": s.total_s,
+                          "error": s.error}))
+    if not s.reached_goal:
+        print(f"teriyaki: plan does not reach the goal ({s.stop_reason}{': ' + s.error if s.error else ''})",
+              file=sys.stderr)
+    return 0 if s.reached_goal else 1
+
+
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from .eval.evaluate import evaluate, markdown_table
+
+    summary = evaluate(args.domain, args.problems, args.planner, args.model, args.out, args.limit,
+                       mask=not args.no_mask, fallback=not args.no_fallback, optimal=not args.no_optimal,
+                       progress=not args.quiet)
+    print(json.dumps(summary))
+    print(markdown_table([summary]), file=sys.stderr)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="teriyaki", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -139,6 +191,45 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--step", type=int, default=15)
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=_cmd_dataset_build)
+
+    t = sub.add_parser("train", help="train the neural planner on growing subsets (snapshots, CSV, plot)")
+    t.add_argument("--data", required=True, help="a folder made by `teriyaki dataset build`")
+    t.add_argument("--out", required=True, help="model folder")
+    t.add_argument("--schedule", default="500,1000,2000,4000,8000", help="training-set sizes, in pairs")
+    t.add_argument("--init", help="start from this model (transfer, e.g. MACRO -> NO-MACRO)")
+    t.add_argument("--epochs", type=float, default=4.0, help="epochs per schedule stage")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--batch-size", type=int, default=128)
+    t.add_argument("--lr", type=float, default=2e-3)
+    t.add_argument("--layers", type=int, default=4)
+    t.add_argument("--embd", type=int, default=128)
+    t.add_argument("--heads", type=int, default=4)
+    t.add_argument("--eval-n", type=int, default=200, help="validation problems planned after each stage")
+    t.add_argument("--quiet", action="store_true")
+    t.set_defaults(func=_cmd_train)
+
+    pl = sub.add_parser("plan", help="plan with the neural planner, streaming each action as it is decoded")
+    pl.add_argument("domain", help="domain file or built-in name (built-ins have a shipped model)")
+    pl.add_argument("problem")
+    pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain)")
+    pl.add_argument("--no-mask", action="store_true", help="free generation, as in the paper")
+    pl.add_argument("--no-fallback", action="store_true", help="no symbolic completion if the model fails")
+    pl.add_argument("--max-steps", type=int, default=64)
+    pl.add_argument("--json", action="store_true", help="a summary object after the plan")
+    pl.set_defaults(func=_cmd_plan)
+
+    e = sub.add_parser("evaluate", help="validity, steps, optimality gap and timings on a folder of problems")
+    e.add_argument("--domain", required=True)
+    e.add_argument("--problems", required=True)
+    e.add_argument("--planner", choices=["model", "bfs", "gbfs", "fd"], default="model")
+    e.add_argument("--model")
+    e.add_argument("--out", help="write summary.json, outcomes.jsonl and table.md here")
+    e.add_argument("--limit", type=int)
+    e.add_argument("--no-mask", action="store_true")
+    e.add_argument("--no-fallback", action="store_true")
+    e.add_argument("--no-optimal", action="store_true", help="skip the optimal (bfs) reference lengths")
+    e.add_argument("--quiet", action="store_true")
+    e.set_defaults(func=_cmd_evaluate)
 
     g = sub.add_parser("generate", help="write random problems of a built-in domain family")
     g.add_argument("--domain", required=True, help="joint_bar_macro or joint_bar_no_macro")

@@ -68,7 +68,7 @@ _W: dict = {}
 def _init_worker(domain: str, out: str, planner: str, timeout: float | None, excluded: set[str]) -> None:
     from ..planners import PLANNERS  # noqa: PLC0415 (workers import planners lazily)
 
-    _W.update(domain=resolve_domain(domain), out=Path(out), solve=PLANNERS[planner], timeout=timeout,
+    _W.update(name=domain, domain=resolve_domain(domain), out=Path(out), solve=PLANNERS[planner], timeout=timeout,
               excluded=excluded)
 
 
@@ -96,7 +96,14 @@ def _solve_one(pid: str) -> dict:
     if not check.valid:  # never expected from our planners; kept out of the data if it happens
         return {**record, "status": "invalid", "seconds": seconds, "reason": str(check.failure)}
     atomic_write_text(out / "plans" / f"{pid}.plan", format_plan(steps))
-    return {**record, "status": "solved", "seconds": seconds, "length": len(steps)}
+    return {**record, "status": "solved", "seconds": seconds, "length": len(steps), **_formats(task, steps, _W["name"])}
+
+
+def _formats(task: Task, steps: list[Step], domain_name: str) -> dict:
+    """Both JSONL renderings, made where the task is already parsed (the journal keeps them)."""
+    tag = None if is_macro(task.domain) else "NO-MACRO"
+    return {"paper": {"prompt": paper_prompt(task, tag), "completion": paper_completion(steps)},
+            "chat": chat_record(task, steps, domain_name)}
 
 
 # ------------------------------------------------------------------ driver
@@ -188,14 +195,15 @@ def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
     n_train = cfg.n - cfg.n_validation - cfg.n_test
     splits = {"train": chosen[:n_train], "validation": chosen[n_train:n_train + cfg.n_validation],
               "test": chosen[n_train + cfg.n_validation:]}
-    tag = None if is_macro(domain) else "NO-MACRO"
     for name, split_ids in splits.items():
         paper, chat = [], []
         for pid in split_ids:
-            task = Task.from_files(domain, out / "problems" / f"{pid}.pddl")
-            plan = read_plan(out / "plans" / f"{pid}.plan")
-            paper.append(json.dumps({"prompt": paper_prompt(task, tag), "completion": paper_completion(plan)}))
-            chat.append(json.dumps(chat_record(task, plan, cfg.domain)))
+            rec = done[pid]
+            if "paper" not in rec:  # a journal from an older build: render now
+                task = Task.from_files(domain, out / "problems" / f"{pid}.pddl")
+                rec.update(_formats(task, read_plan(out / "plans" / f"{pid}.plan"), cfg.domain))
+            paper.append(json.dumps(rec["paper"]))
+            chat.append(json.dumps(rec["chat"]))
         atomic_write_text(out / f"{name}.jsonl", "".join(line + "\n" for line in paper))
         atomic_write_text(out / f"{name}_chat.jsonl", "".join(line + "\n" for line in chat))
     atomic_write_json(out / "splits.json", splits)

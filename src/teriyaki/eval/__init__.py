@@ -1,0 +1,1 @@
+"""Evaluation: metrics and reports in the form of the paper's Table 2."""

@@ -1,0 +1,132 @@
+"""`teriyaki evaluate`: run a planner on a folder of problems and report the paper's Table 2 metrics."""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from tqdm import tqdm
+
+from ..atomic import atomic_write_json, atomic_write_text
+from ..pddl import Task, TeriyakiError
+from ..pddl.plan import Step
+from ..pddl.validate import validate
+from ..planners import PLANNERS, NoPlan, PlannerTimeout
+
+
+@dataclass
+class Outcome:
+    problem: str
+    valid: bool
+    steps: int | None
+    optimal: int | None
+    seconds: float
+    first_action_s: float | None
+    fallback_actions: int = 0
+    model_actions: int = 0
+    reached_without_fallback: bool = False
+    all_applicable: bool = True
+    error: str | None = None
+
+
+def run_one(task: Task, planner: str, neural=None, time_limit: float | None = 60.0) -> Outcome:
+    name = Path(task.problem.file or "?").name
+    t0 = time.perf_counter()
+    if planner == "model":
+        stream = neural.plan(task)
+        plan = list(stream)
+        s = stream.summary
+        ok = validate(task, [Step(a.name, a.args) for a in plan]).valid and s.valid
+        return Outcome(name, ok, len(plan), None, s.total_s, s.first_action_s, s.fallback_actions, s.model_actions,
+                       ok and s.fallback_actions == 0, s.valid, s.error)
+    try:
+        result = PLANNERS[planner](task, time_limit=time_limit)
+    except (PlannerTimeout, NoPlan) as e:
+        return Outcome(name, False, None, None, time.perf_counter() - t0, None, error=str(e))
+    seconds = time.perf_counter() - t0
+    plan = result.plan or []
+    ok = result.plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid
+    # a symbolic planner delivers its whole plan at once: the first action comes with the last
+    return Outcome(name, ok, len(plan) if ok else None, None, seconds, seconds, 0, 0, ok, ok)
+
+
+def summarize(outcomes: list[Outcome], planner: str, domain: str) -> dict:
+    n = len(outcomes)
+    valid = [o for o in outcomes if o.valid]
+    times = [o.seconds for o in outcomes]
+    firsts = [o.first_action_s for o in outcomes if o.first_action_s is not None]
+    gaps = [o.steps / o.optimal for o in valid if o.optimal]
+    return {
+        "solver": planner, "domain": domain, "problems": n,
+        "valid_pct": round(100.0 * len(valid) / max(1, n), 2),
+        "reached_without_fallback_pct": round(100.0 * sum(o.reached_without_fallback for o in outcomes) / max(1, n), 2),
+        "all_actions_applicable_pct": round(100.0 * sum(o.all_applicable for o in outcomes) / max(1, n), 2),
+        "mean_steps": round(statistics.mean(o.steps for o in valid), 3) if valid else None,
+        "mean_optimal_steps": round(statistics.mean(o.optimal for o in valid if o.optimal is not None), 3)
+        if any(o.optimal is not None for o in valid) else None,
+        "optimality_ratio": round(sum(o.steps for o in valid if o.optimal) / max(1, sum(o.optimal for o in valid
+                                                                                      if o.optimal)), 4)
+        if gaps else None,
+        "t_max_s": round(max(times), 4) if times else None,
+        "t_avg_s": round(statistics.mean(times), 4) if times else None,
+        "t_median_s": round(statistics.median(times), 4) if times else None,
+        "t_std_s": round(statistics.pstdev(times), 4) if times else None,
+        "first_action_median_s": round(statistics.median(firsts), 4) if firsts else None,
+        "first_action_std_s": round(statistics.pstdev(firsts), 4) if firsts else None,
+        "fallback_plans": sum(o.fallback_actions > 0 for o in outcomes),
+        "fallback_actions": sum(o.fallback_actions for o in outcomes),
+    }
+
+
+TABLE_COLUMNS = [("solver", "solver"), ("domain", "domain"), ("valid %", "valid_pct"),
+                 ("goal w/o fallback %", "reached_without_fallback_pct"), ("mean steps", "mean_steps"),
+                 ("optimal steps", "mean_optimal_steps"), ("steps/optimal", "optimality_ratio"),
+                 ("t_max s", "t_max_s"), ("t_avg s", "t_avg_s"), ("t_std s", "t_std_s"),
+                 ("first action median s", "first_action_median_s"), ("first action std s", "first_action_std_s"),
+                 ("fallback plans", "fallback_plans")]
+
+
+def markdown_table(rows: list[dict]) -> str:
+    head = "| " + " | ".join(c for c, _ in TABLE_COLUMNS) + " |"
+    sep = "|" + "---|" * len(TABLE_COLUMNS)
+    body = ["| " + " | ".join("" if r.get(k) is None else str(r.get(k)) for _, k in TABLE_COLUMNS) + " |"
+            for r in rows]
+    return "\n".join([head, sep, *body]) + "\n"
+
+
+def evaluate(domain_spec: str, problems_dir: str | Path, planner: str, model_path: str | None = None,
+             out: str | Path | None = None, limit: int | None = None, mask: bool = True, fallback: bool = True,
+             optimal: bool = True, progress: bool = True, time_limit: float | None = 60.0) -> dict:
+    from ..domains import resolve_domain  # noqa: PLC0415
+
+    domain = resolve_domain(domain_spec)
+    files = sorted(Path(problems_dir).glob("*.pddl"))[:limit]
+    files = [f for f in files if not f.name.startswith("domain")]
+    if not files:
+        raise TeriyakiError(f"{problems_dir}: no problem files (*.pddl)")
+    neural = None
+    if planner == "model":
+        from ..model.shipped import load_planner  # noqa: PLC0415
+
+        neural = load_planner(domain_spec, domain, model_path, mask=mask, fallback="bfs" if fallback else None)
+    outcomes = []
+    for f in tqdm(files, desc=f"evaluate {planner}", disable=not progress, file=sys.stderr):
+        task = Task.from_files(domain, f)
+        o = run_one(task, planner, neural, time_limit)
+        if optimal:
+            best = PLANNERS["bfs"](task).plan
+            o.optimal = len(best) if best is not None else None
+        outcomes.append(o)
+    label = planner if planner != "model" else ("model" + ("" if mask else " --no-mask")
+                                                + ("" if fallback else " --no-fallback"))
+    summary = summarize(outcomes, label, str(domain_spec))
+    if out is not None:
+        out = Path(out)
+        atomic_write_json(out / "summary.json", summary)
+        atomic_write_text(out / "outcomes.jsonl", "".join(json.dumps(o.__dict__) + "\n" for o in outcomes))
+        atomic_write_text(out / "table.md", markdown_table([summary]))
+    return summary

@@ -1,0 +1,194 @@
+"""The neural planner: greedy (temperature 0) decoding that streams one action at a time.
+
+Masked decoding (default): before each token the decoder asks the shared simulator which actions
+are applicable in the current state (and do not return to a state already visited), and allows only
+tokens that continue one of them, so every emitted action is applicable by construction. Tokens that
+are the only possible continuation are not decided by the model; they are fed to it in one batch.
+Free decoding (`mask=False`) is the paper's setting: the model writes any token, and the plan is
+invalid as soon as a step is malformed or inapplicable.
+Fallback (default): if the model stops short of the goal, loops, or hits the step bound, a symbolic
+planner completes the plan from the current state.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from ..pddl import GroundAction, Task
+from .checkpoint import load_checkpoint
+from .encoding import StepEncoder
+from .gpt import GPT
+from .tokenizer import Tokenizer
+
+
+@dataclass
+class PlanSummary:
+    reached_goal: bool = False
+    valid: bool = True  # every emitted action applicable (always true when masked)
+    model_actions: int = 0
+    fallback_actions: int = 0
+    stop_reason: str = ""  # goal | end-token | loop | max-steps | malformed | inapplicable | no-action | cancelled
+    first_action_s: float | None = None
+    total_s: float = 0.0
+    error: str | None = None
+
+    @property
+    def steps(self) -> int:
+        return self.model_actions + self.fallback_actions
+
+
+@dataclass
+class _Trie:
+    children: dict[int, _Trie] = field(default_factory=dict)
+    action: GroundAction | None = None
+
+
+class PlanStream:
+    """Iterator over the actions of one plan, produced as they are decoded; `cancel()` stops it."""
+
+    def __init__(self, planner: NeuralPlanner, task: Task, state: int | None) -> None:
+        self.planner, self.task = planner, task
+        self.state = task.init if state is None else state
+        self.summary = PlanSummary()
+        self.plan: list[GroundAction] = []
+        self._cancelled = False
+        self._iter = self._run()
+
+    def cancel(self) -> None:
+        self._cancelled = True
+
+    def __iter__(self) -> Iterator[GroundAction]:
+        return self
+
+    def __next__(self) -> GroundAction:
+        return next(self._iter)
+
+    def _emit(self, a: GroundAction, t0: float) -> GroundAction:
+        if self.summary.first_action_s is None:
+            self.summary.first_action_s = time.perf_counter() - t0
+        self.plan.append(a)
+        self.state = self.task.apply(self.state, a)
+        return a
+
+    def _run(self) -> Iterator[GroundAction]:
+        p, task, s = self.planner, self.task, self.summary
+        t0 = time.perf_counter()
+        enc = StepEncoder(p.tok, task, p.tag)
+        visited = {self.state}
+        try:
+            while True:
+                if self._cancelled:
+                    s.stop_reason = "cancelled"
+                    return
+                if p.mask and task.is_goal(self.state):
+                    s.stop_reason = "goal"
+                    break
+                if s.model_actions >= p.max_steps:
+                    s.stop_reason = "max-steps"
+                    break
+                action, reason = (self._masked_step if p.mask else self._free_step)(enc, visited)
+                if action is None:
+                    s.stop_reason = reason
+                    break
+                s.model_actions += 1
+                yield self._emit(action, t0)
+                if self.state in visited:
+                    s.stop_reason = "loop"  # only possible unmasked: the masked decoder avoids visited states
+                    break
+                visited.add(self.state)
+            s.reached_goal = task.is_goal(self.state)
+            if not s.reached_goal and s.valid and p.fallback is not None and not self._cancelled:
+                from ..planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
+
+                result = PLANNERS[p.fallback](task, state=self.state, time_limit=p.fallback_time_limit)
+                for a in result.plan or []:
+                    if self._cancelled:
+                        return
+                    s.fallback_actions += 1
+                    yield self._emit(a, t0)
+                s.reached_goal = task.is_goal(self.state)
+        finally:
+            s.total_s = time.perf_counter() - t0
+
+    # -------------------------------------------------------------- one action, masked
+    @torch.no_grad()
+    def _masked_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
+        task, state = self.task, self.state
+        root = _Trie()
+        for a in task.applicable_actions(state):
+            if task.apply(state, a) in visited:
+                continue
+            node = root
+            for t in enc.action(a):
+                node = node.children.setdefault(t, _Trie())
+            node.action = a
+        if not root.children:
+            return None, "no-action"
+        model = self.planner.model
+        pending = enc.prompt(state)
+        cache = None
+        node = root
+        while node.action is None:
+            if len(node.children) == 1:
+                t = next(iter(node.children))
+            else:
+                logits, cache = model(torch.tensor([pending]), cache)
+                pending = []
+                allowed = list(node.children)
+                t = allowed[int(torch.argmax(logits[0, -1, allowed]))]
+            pending.append(t)
+            node = node.children[t]
+        return node.action, ""
+
+    # -------------------------------------------------------------- one action, free
+    @torch.no_grad()
+    def _free_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
+        p, task, tok = self.planner, self.task, self.planner.tok
+        logits, cache = p.model(torch.tensor([enc.prompt(self.state)]))
+        out: list[int] = []
+        while True:
+            t = int(torch.argmax(logits[0, -1]))
+            if t == tok.end and not out:
+                return None, "end-token"
+            out.append(t)
+            if t == tok.close or t == tok.end or len(out) > 24:
+                break
+            logits, cache = p.model(torch.tensor([[t]]), cache)
+        words = tok.decode(out).split()
+        action = None
+        if len(words) >= 3 and words[0] == "(" and words[-1] == ")":
+            action = task.find_action(words[1], tuple(words[2:-1]))
+        if action is None and words[1:2] and words[1] in task.domain.actions and words[-1] == ")":
+            self.summary.valid = False
+            self.summary.error = f"inapplicable action ({' '.join(words[1:-1])})"
+            return None, "inapplicable"
+        if action is None:
+            self.summary.valid = False
+            self.summary.error = f"malformed action: {' '.join(words)}"
+            return None, "malformed"
+        if not task.is_applicable(self.state, action):
+            self.summary.valid = False
+            self.summary.error = f"inapplicable action {action}"
+            return None, "inapplicable"
+        return action, ""
+
+
+class NeuralPlanner:
+    def __init__(self, model: GPT, tok: Tokenizer, tag: str, mask: bool = True, fallback: str | None = "bfs",
+                 max_steps: int = 64, fallback_time_limit: float | None = 60.0) -> None:
+        self.model, self.tok, self.tag = model.eval(), tok, tag
+        self.mask, self.fallback, self.max_steps = mask, fallback, max_steps
+        self.fallback_time_limit = fallback_time_limit
+
+    @classmethod
+    def load(cls, path: str | Path, tag: str | None = None, **kw) -> NeuralPlanner:
+        model, tok, meta = load_checkpoint(path)
+        return cls(model, tok, tag or meta.get("tag", "MACRO"), **kw)
+
+    def plan(self, task: Task, state: int | None = None) -> PlanStream:
+        return PlanStream(self, task, state)

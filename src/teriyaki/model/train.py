@@ -1,0 +1,216 @@
+"""`teriyaki train`: growing training sets (the paper's 500, 1000, ... 8000), a snapshot per size,
+validity on the validation split after each, a CSV and a plot. Resumable; deterministic for a seed;
+runs under `torchrun` (data parallel, gloo on CPU / nccl on GPU)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from ..atomic import atomic_write_text
+from ..pddl import TeriyakiError
+from .checkpoint import extend_vocabulary, load_checkpoint, save_checkpoint
+from .data import IGNORE, encode_pairs, load_pairs, symbols_of, to_tensors
+from .gpt import GPT, GPTConfig
+from .metrics import planning_metrics
+from .planner import NeuralPlanner
+from .tokenizer import Tokenizer
+
+
+@dataclass
+class TrainConfig:
+    data: Path
+    out: Path
+    schedule: list[int] = field(default_factory=lambda: [500, 1000, 2000, 4000, 8000])
+    init: Path | None = None
+    epochs: float = 4.0  # per stage, over that stage's training subset
+    seed: int = 0
+    batch_size: int = 128
+    lr: float = 2e-3
+    n_layer: int = 4
+    n_head: int = 4
+    n_embd: int = 128
+    eval_n: int = 200  # validation problems planned after each snapshot
+    threads: int | None = None
+
+
+CSV_FIELDS = ["train_pairs", "train_samples", "steps", "seconds", "train_loss", "val_loss", "val_token_acc",
+              "free_valid_pct", "free_mean_steps", "masked_no_fallback_valid_pct", "masked_mean_steps",
+              "optimal_mean_steps"]
+
+
+def _dist() -> tuple[int, int]:
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world > 1 and not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    return (torch.distributed.get_rank() if world > 1 else 0), world
+
+
+def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
+    rank, world = _dist()
+    torch.set_num_threads(cfg.threads or os.cpu_count() or 1)
+    torch.manual_seed(cfg.seed)
+    out = Path(cfg.out)
+    train_pairs, tag = load_pairs(cfg.data, "train")
+    if len(train_pairs) < cfg.schedule[0]:
+        raise TeriyakiError(f"{cfg.data}: {len(train_pairs)} training pairs, schedule starts at {cfg.schedule[0]}")
+    schedule = [n for n in cfg.schedule if n <= len(train_pairs)]
+    val_pairs, _ = load_pairs(cfg.data, "validation")
+
+    if cfg.init is not None:
+        model, tok, _ = load_checkpoint(cfg.init)
+        model, tok = extend_vocabulary(model, tok, sorted(symbols_of(train_pairs + val_pairs)))
+    else:
+        tok = Tokenizer.build(symbols_of(train_pairs + val_pairs))
+        model = None
+    samples = encode_pairs(train_pairs, tok, tag)
+    block = max(len(p) + len(t) for p, t in samples) + 16
+    if model is None:
+        model = GPT(GPTConfig(len(tok), block_size=max(96, block), n_layer=cfg.n_layer, n_head=cfg.n_head,
+                              n_embd=cfg.n_embd))
+    val_x, val_y = to_tensors(encode_pairs(val_pairs[:cfg.eval_n], tok, tag), tok.pad)
+    # per pair, where its samples start: stage k trains on the samples of the first n pairs
+    starts, k = [], 0
+    for p in train_pairs:
+        starts.append(k)
+        k += len(p.plan) + 1
+    starts.append(k)
+    x_all, y_all = to_tensors(samples, tok.pad)
+
+    meta = {"tag": tag, "data": str(cfg.data), "seed": cfg.seed}
+    rows = _read_rows(out / "metrics.csv")
+    done_sizes = {int(r["train_pairs"]) for r in rows}
+    for n in schedule:
+        snap = out / "snapshots" / f"n{n:05d}"
+        if n in done_sizes and (snap / "model.safetensors").exists():
+            model, tok, _ = load_checkpoint(snap)  # resume: this size is already trained
+            continue
+        t0 = time.perf_counter()
+        ddp = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
+        m = starts[n]
+        steps, train_loss = _train_stage(ddp, x_all[:m], y_all[:m], cfg, rank, world, n, progress)
+        model.eval()
+        row = {"train_pairs": n, "train_samples": m, "steps": steps, "seconds": round(time.perf_counter() - t0, 1),
+               "train_loss": round(train_loss, 4)}
+        if rank == 0:
+            row.update(_evaluate(model, tok, tag, val_x, val_y, val_pairs[:cfg.eval_n]))
+            save_checkpoint(snap, model, tok, {**meta, "train_pairs": n})
+            rows.append(row)
+            _write_rows(out / "metrics.csv", rows)
+            _plot(out, rows)
+            print(f"[{n} pairs] " + ", ".join(f"{k}={v}" for k, v in row.items() if k != "train_pairs"),
+                  file=sys.stderr)
+    if rank == 0:
+        save_checkpoint(out, model, tok, {**meta, "train_pairs": schedule[-1]})
+    return rows
+
+
+def _train_stage(model, x: torch.Tensor, y: torch.Tensor, cfg: TrainConfig, rank: int, world: int, n: int,
+                 progress: bool) -> tuple[int, float]:
+    model.train()
+    g = torch.Generator().manual_seed(cfg.seed * 1000 + n)
+    steps_per_epoch = math.ceil(len(x) / (cfg.batch_size * world))
+    total = max(1, int(cfg.epochs * steps_per_epoch))
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=0.01, betas=(0.9, 0.98))
+    warmup = min(200, total // 10 + 1)
+
+    def lr_at(step: int) -> float:  # linear warm-up, then cosine down to a tenth
+        if step < warmup:
+            return cfg.lr * (step + 1) / warmup
+        return cfg.lr * (0.1 + 0.45 * (1 + math.cos(math.pi * (step - warmup) / max(1, total - warmup))))
+
+    bar = tqdm(total=total, desc=f"train {n} pairs", disable=not progress or rank != 0, file=sys.stderr)
+    step, ema = 0, None
+    while step < total:
+        perm = torch.randperm(len(x), generator=g)
+        for i in range(0, len(perm), cfg.batch_size * world):
+            if step >= total:
+                break
+            idx = perm[i: i + cfg.batch_size * world][rank::world]
+            xb, yb = x[idx], y[idx]
+            width = int((yb != IGNORE).nonzero()[:, 1].max()) + 1  # trim padding columns
+            logits, _ = model(xb[:, :width])
+            loss = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), yb[:, :width].reshape(-1),
+                                   ignore_index=IGNORE)
+            for group in opt.param_groups:
+                group["lr"] = lr_at(step)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
+            opt.step()
+            step += 1
+            ema = loss.item() if ema is None else 0.98 * ema + 0.02 * loss.item()
+            bar.update(1)
+            bar.set_postfix(loss=f"{ema:.4f}", refresh=False)
+    bar.close()
+    return total, float(ema or 0.0)
+
+
+@torch.no_grad()
+def _evaluate(model: GPT, tok: Tokenizer, tag: str, vx: torch.Tensor, vy: torch.Tensor, pairs: list) -> dict:
+    losses, correct, count = [], 0, 0
+    for i in range(0, len(vx), 256):
+        logits, _ = model(vx[i:i + 256])
+        yb = vy[i:i + 256]
+        losses.append(F.cross_entropy(logits.reshape(-1, logits.shape[-1]), yb.reshape(-1), ignore_index=IGNORE,
+                                      reduction="sum").item())
+        keep = yb != IGNORE
+        correct += int((logits.argmax(-1)[keep] == yb[keep]).sum())
+        count += int(keep.sum())
+    free = planning_metrics(NeuralPlanner(model, tok, tag, mask=False, fallback=None), pairs)
+    masked = planning_metrics(NeuralPlanner(model, tok, tag, mask=True, fallback=None), pairs)
+    r = lambda v: None if v is None else round(v, 3)  # noqa: E731
+    return {"val_loss": r(sum(losses) / max(1, count)), "val_token_acc": r(100.0 * correct / max(1, count)),
+            "free_valid_pct": r(free["valid_pct"]), "free_mean_steps": r(free["mean_steps"]),
+            "masked_no_fallback_valid_pct": r(masked["valid_pct"]), "masked_mean_steps": r(masked["mean_steps"]),
+            "optimal_mean_steps": r(masked["mean_optimal_steps"])}
+
+
+def _read_rows(path: Path) -> list[dict]:
+    if not path.exists():
+        return []
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
+    lines = [",".join(CSV_FIELDS)]
+    lines += [",".join("" if r.get(k) is None else str(r.get(k)) for k in CSV_FIELDS) for r in rows]
+    atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def _plot(out: Path, rows: list[dict]) -> None:
+    """The paper's Figure 4: planning validity against training-set size."""
+    try:
+        import matplotlib  # noqa: PLC0415
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt  # noqa: PLC0415
+    except ImportError:
+        return
+    xs = [int(r["train_pairs"]) for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for key, label in [("free_valid_pct", "free generation"), ("masked_no_fallback_valid_pct", "masked, no fallback")]:
+        ax.plot(xs, [float(r[key]) if r.get(key) not in (None, "") else float("nan") for r in rows], "o-",
+                label=label)
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(xs, [str(x) for x in xs])
+    ax.set_xlabel("training pairs")
+    ax.set_ylabel("valid plans on validation split (%)")
+    ax.set_ylim(0, 100)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    tmp = out / ".validity.png.tmp.png"
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, out / "validity.png")
