@@ -151,6 +151,32 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .domains import resolve_domain
+    from .execution.experiment import simulate, summarize, write_report
+    from .execution.simulated import Durations
+
+    runs, summaries = {}, []
+    for planner_name in args.planner:
+        mode = args.mode or ("spem" if planner_name == "model" else "sense-plan-act")
+        planner = planner_name
+        if planner_name == "model":
+            from .model.shipped import load_planner
+
+            planner = load_planner(args.domain, resolve_domain(args.domain), args.model)
+        label = f"{planner_name} ({mode})"
+        episodes = simulate(args.domain, args.episodes, planner, mode, args.disturbance_rate, args.goal_change_rate,
+                            args.seed, Durations(default=args.action_seconds), progress=not args.quiet)
+        runs[label] = episodes
+        summaries.append(summarize(episodes, label))
+    for s in summaries:
+        print(json.dumps(s))
+    if args.json:
+        write_report(args.json, summaries, runs)
+        print(f"wrote {args.json} and {Path(args.json).with_suffix('.png')}", file=sys.stderr)
+    return 0 if all(s["inapplicable_dispatched"] == 0 for s in summaries) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="teriyaki", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -197,12 +223,12 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--out", required=True, help="model folder")
     t.add_argument("--schedule", default="500,1000,2000,4000,8000", help="training-set sizes, in pairs")
     t.add_argument("--init", help="start from this model (transfer, e.g. MACRO -> NO-MACRO)")
-    t.add_argument("--epochs", type=float, default=4.0, help="epochs per schedule stage")
+    t.add_argument("--epochs", type=float, default=5.0, help="epochs per schedule stage")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--batch-size", type=int, default=128)
-    t.add_argument("--lr", type=float, default=2e-3)
-    t.add_argument("--layers", type=int, default=4)
-    t.add_argument("--embd", type=int, default=128)
+    t.add_argument("--lr", type=float, default=3e-3)
+    t.add_argument("--layers", type=int, default=3)
+    t.add_argument("--embd", type=int, default=96)
     t.add_argument("--heads", type=int, default=4)
     t.add_argument("--eval-n", type=int, default=200, help="validation problems planned after each stage")
     t.add_argument("--quiet", action="store_true")
@@ -230,6 +256,22 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--no-optimal", action="store_true", help="skip the optimal (bfs) reference lengths")
     e.add_argument("--quiet", action="store_true")
     e.set_defaults(func=_cmd_evaluate)
+
+    sm = sub.add_parser("simulate", help="SPEM vs sense-plan-act on a simulated, disturbed articulated object")
+    sm.add_argument("--domain", required=True, help="joint_bar_macro or joint_bar_no_macro")
+    sm.add_argument("--episodes", type=int, default=100)
+    sm.add_argument("--planner", nargs="+", choices=["model", "bfs", "gbfs", "fd"], default=["model"],
+                    help="one or more planners, each run on the same episodes")
+    sm.add_argument("--mode", choices=["spem", "sense-plan-act", "naive"],
+                    help="default: spem for the model, sense-plan-act for symbolic planners")
+    sm.add_argument("--model", help="model folder (default: the shipped model)")
+    sm.add_argument("--disturbance-rate", type=float, default=0.0, help="human joint rotations per second")
+    sm.add_argument("--goal-change-rate", type=float, default=0.0, help="goal changes per second")
+    sm.add_argument("--action-seconds", type=float, default=2.0, help="simulated duration of each action")
+    sm.add_argument("--seed", type=int, default=0)
+    sm.add_argument("--json", help="write summaries + episodes here, and the box plot beside it (.png)")
+    sm.add_argument("--quiet", action="store_true")
+    sm.set_defaults(func=_cmd_simulate)
 
     g = sub.add_parser("generate", help="write random problems of a built-in domain family")
     g.add_argument("--domain", required=True, help="joint_bar_macro or joint_bar_no_macro")

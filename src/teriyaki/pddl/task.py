@@ -10,6 +10,8 @@ applied before adds (an atom both deleted and added ends up true).
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -18,6 +20,7 @@ from typing import NewType
 from .grounding import GFALSE, GTRUE, Grounder, StaticIndex, conjuncts, evaluate
 from .syntax import (
     ActionSchema,
+    And,
     Atom,
     DomainModel,
     Effect,
@@ -131,6 +134,14 @@ class Task:
             i = self.atom_index[atom] = len(self.atoms)
             self.atoms.append(atom)
         return i
+
+    def with_goal(self, facts: Iterable[tuple[str, ...]]) -> Task:
+        """The same task with another (conjunctive) goal; grounding and caches are shared."""
+        other = copy.copy(self)
+        goal = And(tuple(Atom(f[0], tuple(f[1:])) for f in sorted(facts)))
+        other.problem = dataclasses.replace(self.problem, goal=goal)
+        other.goal = Condition(self.grounder.ground(goal, {}))
+        return other
 
     # ------------------------------------------------------------ the simulator
     def applicable_actions(self, state: int) -> list[GroundAction]:

@@ -1,0 +1,88 @@
+"""`teriyaki simulate`: many disturbed episodes, waiting times, replans, and the box plot (Figure 6)."""
+
+from __future__ import annotations
+
+import json
+import random
+import statistics
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+from tqdm import tqdm
+
+from ..atomic import atomic_write_text
+from ..domains import resolve_domain
+from ..domains.joint_bar import JointBarConfig, generate, problem_pddl
+from ..pddl import Task, load_problem_text
+from .simulated import Durations, SimulatedJointBar
+from .spem import Episode, run_episode
+
+
+def simulate(domain_spec: str, episodes: int, planner, mode: str, disturbance_rate: float = 0.0,
+             goal_change_rate: float = 0.0, seed: int = 0, durations: Durations | None = None,
+             progress: bool = True) -> list[Episode]:
+    domain = resolve_domain(domain_spec)
+    cfg = JointBarConfig()
+    out = []
+    problems = generate(episodes, seed, cfg)
+    label = planner if isinstance(planner, str) else "model"
+    for i, p in enumerate(tqdm(problems, desc=f"simulate {label} {mode}", disable=not progress, file=sys.stderr)):
+        task = Task(domain, load_problem_text(problem_pddl(p, cfg), domain, f"<episode {i}>"))
+        goal = frozenset(("angle_joint", a, f"joint{j + 1}") for j, a in enumerate(p.goal))
+        executor = SimulatedJointBar(task, goal, random.Random(seed * 100_003 + i), disturbance_rate,
+                                     goal_change_rate, durations, cfg)
+        out.append(run_episode(task, executor, planner, mode))
+    return out
+
+
+def summarize(episodes: list[Episode], label: str) -> dict:
+    waits = [w for e in episodes for w in e.waits]
+    first = [e.waits[0] for e in episodes if e.waits]
+    n = max(1, len(episodes))
+    return {
+        "planner": label, "episodes": len(episodes),
+        "success_pct": round(100.0 * sum(e.success for e in episodes) / n, 2),
+        "loop_pct": round(100.0 * sum(e.failure == "loop" for e in episodes) / n, 2),
+        "failure_pct": round(100.0 * sum(not e.success for e in episodes) / n, 2),
+        "inapplicable_dispatched": sum(e.inapplicable_dispatched for e in episodes),
+        "replans_mean": round(statistics.mean(e.replans for e in episodes), 3) if episodes else None,
+        "wait_mean_s": round(statistics.mean(waits), 5) if waits else None,
+        "wait_std_s": round(statistics.pstdev(waits), 5) if waits else None,
+        "wait_median_s": round(statistics.median(waits), 5) if waits else None,
+        "first_wait_mean_s": round(statistics.mean(first), 5) if first else None,
+        "idle_mean_s": round(statistics.mean(e.idle for e in episodes), 5) if episodes else None,
+        "actions_mean": round(statistics.mean(e.actions for e in episodes), 3) if episodes else None,
+        "disturbances": sum(e.disturbances for e in episodes), "goal_changes": sum(e.goal_changes for e in episodes),
+        "clock": "execution on a simulated clock; planner time is real",
+    }
+
+
+def write_report(path: str | Path, summaries: list[dict], runs: dict[str, list[Episode]]) -> None:
+    path = Path(path)
+    atomic_write_text(path, json.dumps({"summaries": summaries,
+                                        "episodes": {k: [asdict(e) for e in v] for k, v in runs.items()}}) + "\n")
+    box_plot(path.with_suffix(".png"), {k: [w for e in v for w in e.waits] for k, v in runs.items()})
+
+
+def box_plot(path: Path, waits: dict[str, list[float]]) -> None:
+    """The paper's Figure 6: waiting time before execution (re)starts, per planner."""
+    import os  # noqa: PLC0415
+
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    labels = list(waits)
+    ax.boxplot([waits[k] or [0.0] for k in labels], showfliers=True)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    ax.set_yscale("log")
+    ax.set_ylabel("waiting time before execution starts (s)")
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    tmp = path.with_name("." + path.name + ".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, path)
