@@ -109,7 +109,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     cfg = TrainConfig(data=Path(args.data), out=Path(args.out), schedule=schedule,
                       init=Path(args.init) if args.init else None, epochs=args.epochs, seed=args.seed,
                       batch_size=args.batch_size, lr=args.lr, n_layer=args.layers, n_embd=args.embd,
-                      n_head=args.heads, eval_n=args.eval_n)
+                      n_head=args.heads, eval_n=args.eval_n, mix=Path(args.mix) if args.mix else None,
+                      mix_n=args.mix_n)
     train(cfg, progress=not args.quiet)
     print(f"model written to {args.out} (metrics.csv, validity.png, snapshots/)", file=sys.stderr)
     return 0
@@ -231,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--embd", type=int, default=96)
     t.add_argument("--heads", type=int, default=4)
     t.add_argument("--eval-n", type=int, default=200, help="validation problems planned after each stage")
+    t.add_argument("--mix", metavar="DATA", help="also train on this data set's training pairs (one model, both "
+                   "domains)")
+    t.add_argument("--mix-n", type=int, default=2000, help="how many --mix pairs (default 2000)")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=_cmd_train)
 

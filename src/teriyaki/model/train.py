@@ -42,23 +42,31 @@ class TrainConfig:
     n_head: int = 4
     n_embd: int = 96
     eval_n: int = 200  # validation problems planned after each snapshot
+    mix: Path | None = None  # a second data set (e.g. the other domain) whose training pairs join every stage
+    mix_n: int = 2000
     threads: int | None = None
 
 
-CSV_FIELDS = ["train_pairs", "train_samples", "steps", "seconds", "train_loss", "val_loss", "val_token_acc",
-              "free_valid_pct", "free_mean_steps", "masked_no_fallback_valid_pct", "masked_mean_steps",
+CSV_FIELDS = ["train_pairs", "mix_pairs", "train_samples", "steps", "seconds", "train_loss", "val_loss",
+              "val_token_acc", "free_valid_pct", "free_mean_steps", "masked_no_fallback_valid_pct", "masked_mean_steps",
               "optimal_mean_steps"]
 
 
-def _dist() -> tuple[int, int]:
+def _dist() -> tuple[int, int, torch.device]:
+    """Rank, world size and device; under `torchrun` one process per GPU (nccl) or per CPU worker (gloo)."""
     world = int(os.environ.get("WORLD_SIZE", "1"))
+    if torch.cuda.is_available():
+        device = torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+        torch.cuda.set_device(device)
+    else:
+        device = torch.device("cpu")
     if world > 1 and not torch.distributed.is_initialized():
-        torch.distributed.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-    return (torch.distributed.get_rank() if world > 1 else 0), world
+        torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    return (torch.distributed.get_rank() if world > 1 else 0), world, device
 
 
 def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
-    rank, world = _dist()
+    rank, world, device = _dist()
     torch.set_num_threads(cfg.threads or os.cpu_count() or 1)
     torch.manual_seed(cfg.seed)
     out = Path(cfg.out)
@@ -68,14 +76,17 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
     schedule = [n for n in cfg.schedule if n <= len(train_pairs)]
     val_pairs, _ = load_pairs(cfg.data, "validation", limit=cfg.eval_n)
 
+    mix_pairs, mix_tag = load_pairs(cfg.mix, "train", limit=cfg.mix_n) if cfg.mix else ([], tag)
+    names = symbols_of(train_pairs + val_pairs) | symbols_of(mix_pairs) | {mix_tag}
     if cfg.init is not None:
         model, tok, _ = load_checkpoint(cfg.init)
-        model, tok = extend_vocabulary(model, tok, sorted(symbols_of(train_pairs + val_pairs)))
+        model, tok = extend_vocabulary(model, tok, sorted(names))
     else:
-        tok = Tokenizer.build(symbols_of(train_pairs + val_pairs))
+        tok = Tokenizer.build(names)
         model = None
     samples = encode_pairs(train_pairs, tok, tag)
-    block = max(len(p) + len(t) for p, t in samples) + 16
+    mix_samples = encode_pairs(mix_pairs, tok, mix_tag)
+    block = max(len(p) + len(t) for p, t in samples + mix_samples) + 16
     if model is None:
         model = GPT(GPTConfig(len(tok), block_size=max(96, block), n_layer=cfg.n_layer, n_head=cfg.n_head,
                               n_embd=cfg.n_embd))
@@ -86,9 +97,11 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
         starts.append(k)
         k += len(p.plan) + 1
     starts.append(k)
-    x_all, y_all = to_tensors(samples, tok.pad)
+    x_all, y_all = to_tensors(samples + mix_samples, tok.pad)
+    x_mix, y_mix = x_all[len(samples):], y_all[len(samples):]
 
-    meta = {"tag": tag, "data": str(cfg.data), "seed": cfg.seed}
+    meta = {"tag": tag, "tags": sorted({tag, mix_tag}), "data": str(cfg.data), "seed": cfg.seed,
+            "mix": str(cfg.mix) if cfg.mix else None, "mix_pairs": len(mix_pairs)}
     rows = _read_rows(out / "metrics.csv")
     done_sizes = {int(r["train_pairs"]) for r in rows}
     for n in schedule:
@@ -97,11 +110,14 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
             model, tok, _ = load_checkpoint(snap)  # resume: this size is already trained
             continue
         t0 = time.perf_counter()
+        model.to(device)
         ddp = torch.nn.parallel.DistributedDataParallel(model) if world > 1 else model
         m = starts[n]
-        steps, train_loss = _train_stage(ddp, x_all[:m], y_all[:m], cfg, rank, world, n, progress)
-        model.eval()
-        row = {"train_pairs": n, "train_samples": m, "steps": steps, "seconds": round(time.perf_counter() - t0, 1),
+        xs, ys = torch.cat((x_all[:m], x_mix)), torch.cat((y_all[:m], y_mix))
+        steps, train_loss = _train_stage(ddp, xs, ys, cfg, rank, world, n, progress, device)
+        model.cpu().eval()  # planning and checkpoints run on the CPU
+        row = {"train_pairs": n, "mix_pairs": len(mix_pairs), "train_samples": len(xs), "steps": steps,
+               "seconds": round(time.perf_counter() - t0, 1),
                "train_loss": round(train_loss, 4)}
         if rank == 0:
             row.update(_evaluate(model, tok, tag, val_x, val_y, val_pairs[:cfg.eval_n]))
@@ -117,7 +133,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
 
 
 def _train_stage(model, x: torch.Tensor, y: torch.Tensor, cfg: TrainConfig, rank: int, world: int, n: int,
-                 progress: bool) -> tuple[int, float]:
+                 progress: bool, device: torch.device) -> tuple[int, float]:
     model.train()
     g = torch.Generator().manual_seed(cfg.seed * 1000 + n)
     steps_per_epoch = math.ceil(len(x) / (cfg.batch_size * world))
@@ -140,9 +156,9 @@ def _train_stage(model, x: torch.Tensor, y: torch.Tensor, cfg: TrainConfig, rank
             idx = perm[i: i + cfg.batch_size * world][rank::world]
             xb, yb = x[idx], y[idx]
             width = int((yb != IGNORE).nonzero()[:, 1].max()) + 1  # trim padding columns
-            logits, _ = model(xb[:, :width])
-            loss = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), yb[:, :width].reshape(-1),
-                                   ignore_index=IGNORE)
+            xb, yb = xb[:, :width].to(device), yb[:, :width].to(device)
+            logits, _ = model(xb)
+            loss = F.cross_entropy(logits.reshape(-1, logits.shape[-1]), yb.reshape(-1), ignore_index=IGNORE)
             for group in opt.param_groups:
                 group["lr"] = lr_at(step)
             opt.zero_grad(set_to_none=True)
