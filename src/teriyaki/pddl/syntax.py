@@ -143,9 +143,6 @@ class ProblemModel:
 
 # ---------------------------------------------------------------- loading
 
-_domain_parser: DomainParser | None = None
-_problem_parser: ProblemParser | None = None
-
 
 def read_text(path: str | Path) -> str:
     try:
@@ -220,28 +217,26 @@ def _strip_comments(text: str) -> str:
     return re.sub(r";[^\n]*", "", text)
 
 
-def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
-    global _domain_parser
-    file = str(file) if file is not None else None
-    _domain_parser = _domain_parser or DomainParser()
+_parsers: dict[type, DomainParser | ProblemParser] = {}  # building a lark parser costs ~0.1 s: keep one
+
+
+def _parse(kind: type, text: str, file: str | None):
+    parser = _parsers.get(kind) or _parsers.setdefault(kind, kind())
     try:
-        lib = _domain_parser(text)
+        return parser(text)
     except (UnexpectedInput, _LibPDDLError, ValueError, KeyError, TypeError, AssertionError) as e:
-        _domain_parser = None  # the library's parser object is unusable after an error
+        del _parsers[kind]  # the library's parser object is unusable after an error
         raise _syntax_error(e, text, file) from None
-    return _convert_domain(lib, text, file)
+
+
+def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
+    file = str(file) if file is not None else None
+    return _convert_domain(_parse(DomainParser, text, file), text, file)
 
 
 def load_problem_text(text: str, domain: DomainModel, file: str | Path | None = None) -> ProblemModel:
-    global _problem_parser
     file = str(file) if file is not None else None
-    _problem_parser = _problem_parser or ProblemParser()
-    try:
-        lib = _problem_parser(text)
-    except (UnexpectedInput, _LibPDDLError, ValueError, KeyError, TypeError, AssertionError) as e:
-        _problem_parser = None  # the library's parser object is unusable after an error
-        raise _syntax_error(e, text, file) from None
-    return _convert_problem(lib, domain, text, file)
+    return _convert_problem(_parse(ProblemParser, text, file), domain, text, file)
 
 
 def load_domain(path: str | Path) -> DomainModel:

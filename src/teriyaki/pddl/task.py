@@ -129,11 +129,7 @@ class Task:
         return cls(d, load_problem(problem, d))
 
     def atom_id(self, atom: tuple[str, ...]) -> int:
-        i = self.atom_index.get(atom)
-        if i is None:
-            i = self.atom_index[atom] = len(self.atoms)
-            self.atoms.append(atom)
-        return i
+        return _intern(self.atoms, self.atom_index, atom)
 
     def with_goal(self, facts: Iterable[tuple[str, ...]]) -> Task:
         """The same task with another (conjunctive) goal; grounding and caches are shared."""
@@ -232,6 +228,15 @@ class Task:
         return self.unsatisfied(self.problem.goal, {}, state)
 
 
+def _intern(atoms: list[tuple[str, ...]], index: dict[tuple[str, ...], int], atom: tuple[str, ...]) -> int:
+    """The index of `atom` in the atom table, appending it if new."""
+    i = index.get(atom)
+    if i is None:
+        i = index[atom] = len(atoms)
+        atoms.append(atom)
+    return i
+
+
 def _variables(e: Effect) -> set[str]:
     """Variables an effect mentions (its own quantified ones included)."""
     found = set(e.atom.args)
@@ -292,11 +297,7 @@ class _GroundActions:
         self.successor_cache: dict[int, tuple[int, ...]] = {}
 
     def atom_id(self, atom: tuple[str, ...]) -> int:
-        i = self.atom_index.get(atom)
-        if i is None:
-            i = self.atom_index[atom] = len(self.atoms)
-            self.atoms.append(atom)
-        return i
+        return _intern(self.atoms, self.atom_index, atom)
 
     def _ground_schema(self, schema: ActionSchema) -> None:
         g = self.grounder

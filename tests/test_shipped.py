@@ -1,0 +1,46 @@
+"""The models shipped inside the package load without any training data and plan validly."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import PROBLEMS
+
+from teriyaki.domains import resolve_domain
+from teriyaki.model.shipped import load_planner, shipped_model
+from teriyaki.pddl import Task
+from teriyaki.pddl.plan import Step, parse_plan
+from teriyaki.pddl.validate import validate
+
+
+@pytest.mark.parametrize("name", ["joint_bar_macro", "joint_bar_no_macro"])
+def test_shipped_model_plans(reference, name: str) -> None:
+    path = shipped_model(name)
+    assert path is not None, f"no shipped model for {name}"
+    assert sum(f.stat().st_size for f in path.iterdir()) <= 20 * 2**20
+    domain = resolve_domain(name)
+    reached_by_model = 0
+    for f in sorted(PROBLEMS.glob("*.pddl"))[:10]:
+        task = Task.from_files(domain, f)
+        stream = load_planner(name, domain).plan(task)
+        plan = list(stream)
+        assert validate(task, [Step(a.name, a.args) for a in plan]).valid  # masked + fallback: always
+        reached_by_model += stream.summary.fallback_actions == 0
+    assert reached_by_model >= 8  # the model itself, not the fallback, does the planning
+
+
+def test_plan_cli_streams_ipc_lines_then_json(reference) -> None:
+    problem = sorted(PROBLEMS.glob("*.pddl"))[0]
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan", "joint_bar_macro", str(problem), "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    summary = json.loads(lines[-1])
+    plan = parse_plan("\n".join(lines[:-1]))
+    assert summary["reached_goal"] and summary["steps"] == len(plan)
+    assert lines[0].startswith("0.00100: (")
+    task = Task.from_files(resolve_domain("joint_bar_macro"), problem)
+    assert validate(task, plan).valid
