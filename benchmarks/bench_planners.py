@@ -41,7 +41,7 @@ def main() -> None:
                 probe_lengths.append(len(read_plan(probe)))
             for name, planner in (("bfs", bfs), ("gbfs", gbfs)):
                 if args.cold:
-                    task._successors.clear()
+                    task.successor_cache_clear()
                 t = time.perf_counter()
                 plan = planner(task).plan
                 res[name][0].append(time.perf_counter() - t)

@@ -95,7 +95,7 @@ def test_goal_already_true_gives_empty_plan(reference) -> None:
 
 def test_time_limit_raises(reference) -> None:
     task = sample_tasks("macro")[0]
-    task._successors.clear()
+    task.successor_cache_clear()
     with pytest.raises(PlannerTimeout):
         bfs(task, time_limit=1e-9)
 

@@ -165,9 +165,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             from .model.shipped import load_planner
 
             planner = load_planner(args.domain, resolve_domain(args.domain), args.model)
-        label = f"{planner_name} ({mode})"
+        label = f"{planner_name} ({mode}{', cold' if args.cold_cache and planner_name != 'model' else ''})"
         episodes = simulate(args.domain, args.episodes, planner, mode, args.disturbance_rate, args.goal_change_rate,
-                            args.seed, Durations(default=args.action_seconds), progress=not args.quiet)
+                            args.seed, Durations(default=args.action_seconds), progress=not args.quiet,
+                            cold=args.cold_cache)
         runs[label] = episodes
         summaries.append(summarize(episodes, label))
     for s in summaries:
@@ -273,6 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--goal-change-rate", type=float, default=0.0, help="goal changes per second")
     sm.add_argument("--action-seconds", type=float, default=2.0, help="simulated duration of each action")
     sm.add_argument("--seed", type=int, default=0)
+    sm.add_argument("--cold-cache", action="store_true", help="symbolic planners start every (re)plan from scratch "
+                    "(no successor cache shared across plans and episodes), like an external planner process")
     sm.add_argument("--json", help="write summaries + episodes here, and the box plot beside it (.png)")
     sm.add_argument("--quiet", action="store_true")
     sm.set_defaults(func=_cmd_simulate)

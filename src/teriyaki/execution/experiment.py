@@ -21,7 +21,7 @@ from .spem import Episode, run_episode
 
 def simulate(domain_spec: str, episodes: int, planner, mode: str, disturbance_rate: float = 0.0,
              goal_change_rate: float = 0.0, seed: int = 0, durations: Durations | None = None,
-             progress: bool = True) -> list[Episode]:
+             progress: bool = True, cold: bool = False) -> list[Episode]:
     domain = resolve_domain(domain_spec)
     cfg = JointBarConfig()
     out = []
@@ -32,7 +32,7 @@ def simulate(domain_spec: str, episodes: int, planner, mode: str, disturbance_ra
         goal = frozenset(("angle_joint", a, f"joint{j + 1}") for j, a in enumerate(p.goal))
         executor = SimulatedJointBar(task, goal, random.Random(seed * 100_003 + i), disturbance_rate,
                                      goal_change_rate, durations, cfg)
-        out.append(run_episode(task, executor, planner, mode))
+        out.append(run_episode(task, executor, planner, mode, cold=cold))
     return out
 
 

@@ -23,14 +23,17 @@ class Produced:
 class SymbolicStream:
     """A symbolic planner delivers its plan only when the search is over: all actions at once."""
 
-    def __init__(self, name: str, task: Task, state: int, time_limit: float | None = 60.0) -> None:
+    def __init__(self, name: str, task: Task, state: int, time_limit: float | None = 60.0, cold: bool = False) -> None:
         self.name, self.task, self.state, self.time_limit = name, task, state, time_limit
+        self.cold = cold
         self._cancelled = False
 
     def cancel(self) -> None:
         self._cancelled = True
 
     def __iter__(self) -> Iterator[GroundAction]:
+        if self.cold:  # plan from scratch, as a separate planner process (Probe, Fast Downward) would
+            self.task.successor_cache_clear()
         result = PLANNERS[self.name](self.task, state=self.state, time_limit=self.time_limit)
         for a in result.plan or []:
             if self._cancelled:
@@ -38,10 +41,11 @@ class SymbolicStream:
             yield a
 
 
-def make_stream(planner, task: Task, state: int):
-    """`planner` is a NeuralPlanner (streams) or the name of a symbolic planner (whole plans)."""
+def make_stream(planner, task: Task, state: int, cold: bool = False):
+    """`planner` is a NeuralPlanner (streams) or the name of a symbolic planner (whole plans); `cold`
+    clears the symbolic planners' shared successor cache first."""
     if isinstance(planner, str):
-        return SymbolicStream(planner, task, state)
+        return SymbolicStream(planner, task, state, cold=cold)
     return planner.plan(task, state)
 
 

@@ -41,7 +41,7 @@ class Episode:
 
 
 def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max_actions: int = 200,
-                max_replans: int = 100) -> Episode:
+                max_replans: int = 100, cold: bool = False) -> Episode:
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; choose one of {MODES}")
     ep = Episode()
@@ -57,28 +57,32 @@ def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max
             ep.failure = "action-limit"
             break
         if mode == "naive":  # a state seen again under the same goal means the restarts go round in circles
+            if ep.disturbances != _disturbances(executor):  # the world moved: earlier states do not count
+                seen.clear()
+                ep.disturbances = _disturbances(executor)
             if (state, goal) in seen:
                 ep.failure = "loop"
                 break
             seen.add((state, goal))
         if ep.waits:
             ep.replans += 1
-        finished = _execute_plan(current, executor, planner, mode, ep, goal, max_actions)
+        finished = _execute_plan(current, executor, planner, mode, ep, goal, max_actions, cold)
         if finished == "no-plan":
             ep.failure = "no-plan"
             break
     ep.inapplicable_dispatched = getattr(executor, "inapplicable_dispatched", 0)
-    ep.disturbances = getattr(executor, "disturbances", 0)
+    ep.disturbances = _disturbances(executor)
     ep.goal_changes = getattr(executor, "goal_changes", 0)
     ep.duration = executor.now
     return ep
 
 
-def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episode, goal, max_actions: int) -> str:
+def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episode, goal, max_actions: int,
+                  cold: bool) -> str:
     """Run one (re)plan until it is used up or invalidated. Returns why it ended."""
     buffer: queue.Queue = queue.Queue()
     t_real, t_clock = time.perf_counter(), executor.now
-    stream = make_stream(planner, task, executor.observe())
+    stream = make_stream(planner, task, executor.observe(), cold)
     if mode == "sense-plan-act":
         items = []  # the whole plan first: consume the stream synchronously
         for a in stream:
@@ -125,3 +129,7 @@ def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episod
         if producer is not None:
             producer.cancel()
 
+
+
+def _disturbances(executor: Executor) -> int:
+    return getattr(executor, "disturbances", 0)

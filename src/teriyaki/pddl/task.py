@@ -177,6 +177,9 @@ class Task:
                                                                  self._generator.applicable(state)))
         return succ
 
+    def successor_cache_clear(self) -> None:
+        self._successors.clear()
+
     def is_goal(self, state: int) -> bool:
         return self.goal.holds(state)
 
