@@ -16,7 +16,7 @@ from teriyaki.model.encoding import StepEncoder
 from teriyaki.model.gpt import GPT, GPTConfig
 from teriyaki.model.planner import NeuralPlanner
 from teriyaki.model.tokenizer import Tokenizer, symbols
-from teriyaki.pddl import Task
+from teriyaki.pddl import Task, TeriyakiError
 from teriyaki.pddl.plan import Step
 from teriyaki.pddl.validate import validate
 from teriyaki.planners import bfs
@@ -41,7 +41,7 @@ def test_tokenizer_round_trip(tiny) -> None:
     plan_part = text.split(": ", 1)[1]
     assert tok.decode(tok.encode(plan_part)) == " ".join(symbols(plan_part))
     assert symbols("(a  (b c))") == ["(", "a", "(", "b", "c", ")", ")"]
-    with pytest.raises(KeyError, match="vocabulary"):
+    with pytest.raises(TeriyakiError, match="vocabulary"):
         tok.encode("(fly to-the-moon)")
 
 

@@ -13,6 +13,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from ..atomic import atomic_write_json
+from ..pddl import TeriyakiError
 
 PAD, BOS, END = "<pad>", "<bos>", "END"
 KEYWORDS = (":goal", ":state", ":plan", "MACRO", "NO-MACRO", "(", ")")
@@ -46,7 +47,8 @@ class Tokenizer:
         try:
             return [self.index[s] for s in syms]
         except KeyError as e:
-            raise KeyError(f"symbol {e.args[0]!r} is not in the model's vocabulary") from None
+            raise TeriyakiError(f"symbol {e.args[0]!r} is not in the model's vocabulary (a model knows the objects "
+                                "of the problems it was trained on)") from None
 
     def decode(self, ids: Iterable[int]) -> str:
         return " ".join(self.vocab[i] for i in ids)
