@@ -83,14 +83,12 @@ def test_gbfs_valid_and_shorter_than_probe_on_average(reference, kind: str) -> N
 
 def test_goal_already_true_gives_empty_plan(reference) -> None:
     task = sample_tasks("macro")[0]
-    goal_state = task.apply(task.init, bfs(task).plan[0])
     for name in ("bfs", "gbfs"):
-        plan = PLANNERS[name](task).plan
         end = task.init
-        for a in plan:
+        for a in PLANNERS[name](task).plan:
             end = task.apply(end, a)
+        assert task.is_goal(end)
         assert PLANNERS[name](task, state=end).plan == []
-    assert goal_state is not None
 
 
 def test_time_limit_raises(reference) -> None:
