@@ -69,10 +69,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             result = run_command(task, args.planner_cmd, args.timeout)
         else:
             result = PLANNERS[args.planner](task, time_limit=args.timeout)
-    except PlannerTimeout as e:
-        print(f"teriyaki: no plan: {e}", file=sys.stderr)
-        return 1
-    except NoPlan as e:
+    except (PlannerTimeout, NoPlan) as e:
         print(f"teriyaki: no plan: {e}", file=sys.stderr)
         return 1
     if result.plan is None:

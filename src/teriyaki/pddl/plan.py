@@ -44,6 +44,11 @@ def parse_plan(text: str, file: str | Path | None = None) -> list[Step]:
     return steps
 
 
+def step_lines(text: str) -> str:
+    """Only the lines of `text` that are plan steps (to read a plan out of a planner's chatter)."""
+    return "\n".join(line for line in text.splitlines() if _STEP.match(line.split(";", 1)[0]))
+
+
 def read_plan(path: str | Path) -> list[Step]:
     try:
         text = Path(path).read_text()

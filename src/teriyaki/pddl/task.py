@@ -225,7 +225,7 @@ class Task:
         return out
 
     def _true(self, f: Formula, b: dict[str, str], state: int) -> bool:
-        return evaluate(Grounder.ground(self.grounder, f, b), state)
+        return evaluate(self.grounder.ground(f, b), state)
 
     def goal_unsatisfied(self, state: int) -> list[str]:
         return self.unsatisfied(self.problem.goal, {}, state)

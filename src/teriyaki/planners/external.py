@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 from ..pddl import Task, TeriyakiError
-from ..pddl.plan import parse_plan
+from ..pddl.plan import parse_plan, step_lines
 from ..pddl.validate import validate
 from .base import NoPlan, PlannerTimeout, SearchResult
 
@@ -67,8 +67,7 @@ def run_command(task: Task, template: str, time_limit: float | None = None) -> S
                 raise NoPlan(f"external planner wrote no plan (exit {proc.returncode}): {proc.stderr.strip()[-200:]}")
             text = plan.read_text()
         else:
-            text = "\n".join(line for line in proc.stdout.splitlines() if line.strip().startswith(("(", "0", "1",
-                             "2", "3", "4", "5", "6", "7", "8", "9")) and "(" in line)
+            text = step_lines(proc.stdout)
         result = _plan_from_text(task, text, "external planner output")
     result.seconds = time.perf_counter() - t0
     return result
