@@ -109,16 +109,30 @@ def _cmd_dataset_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
-    from .model.train import TrainConfig, train
-
     try:
         schedule = [int(x) for x in args.schedule.split(",")]
     except ValueError:
         raise TeriyakiError(f"--schedule {args.schedule!r}: expected comma-separated pair counts") from None
-    cfg = TrainConfig(data=Path(args.data), out=Path(args.out), schedule=schedule,
-                      init=Path(args.init) if args.init else None, epochs=args.epochs, seed=args.seed,
-                      batch_size=args.batch_size, lr=args.lr, n_layer=args.layers, n_embd=args.embd,
-                      n_head=args.heads, eval_n=args.eval_n, mix=Path(args.mix) if args.mix else None,
+    if args.arch == "relational":
+        from .model.relational.train import RelationalTrainConfig, train_relational
+
+        rcfg = RelationalTrainConfig(data=[Path(d) for d in args.data], out=Path(args.out), schedule=schedule,
+                                     init=Path(args.init) if args.init else None,
+                                     epochs=10.0 if args.epochs is None else args.epochs, seed=args.seed,
+                                     batch_size=args.batch_size or 32, lr=args.lr or 1e-3, hidden=args.hidden,
+                                     iterations=args.iterations, value_weight=args.value_weight,
+                                     eval_n=args.eval_n, threads=args.threads)
+        train_relational(rcfg, progress=not args.quiet)
+        print(f"relational model written to {args.out} (metrics.csv, snapshots/)", file=sys.stderr)
+        return 0
+    from .model.train import TrainConfig, train
+
+    if len(args.data) > 1:
+        raise TeriyakiError("--data: the sequence model trains on one data set (use --mix for a second)")
+    cfg = TrainConfig(data=Path(args.data[0]), out=Path(args.out), schedule=schedule,
+                      init=Path(args.init) if args.init else None, epochs=5.0 if args.epochs is None else args.epochs,
+                      seed=args.seed, batch_size=args.batch_size or 128, lr=args.lr or 3e-3, n_layer=args.layers,
+                      n_embd=args.embd, n_head=args.heads, eval_n=args.eval_n, mix=Path(args.mix) if args.mix else None,
                       mix_n=args.mix_n, threads=args.threads)
     train(cfg, progress=not args.quiet)
     print(f"model written to {args.out} (metrics.csv, validity.png, snapshots/)", file=sys.stderr)
@@ -133,8 +147,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     domain = resolve_domain(args.domain)
     task = Task.from_files(domain, args.problem)
+    kw = {"search": False} if args.no_search else {}
     planner = load_planner(args.domain, domain, args.model, mask=not args.no_mask,
-                           fallback=None if args.no_fallback else args.fallback, max_steps=args.max_steps)
+                           fallback=None if args.no_fallback else args.fallback, max_steps=args.max_steps, **kw)
     stream = planner.plan(task)
     for i, action in enumerate(stream):
         print(ipc_line(i, action), flush=True)
@@ -265,21 +280,28 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--quiet", action="store_true", help="no progress bar")
     b.set_defaults(func=_cmd_dataset_build)
 
-    t = sub.add_parser("train", help="train the neural planner on growing subsets (snapshots, CSV, plot)")
-    t.add_argument("--data", required=True, help="a folder made by `teriyaki dataset build`")
+    t = sub.add_parser("train", help="train a neural planner on growing subsets (snapshots, CSV, plot)")
+    t.add_argument("--data", required=True, action="append", help="a folder made by `teriyaki dataset build` "
+                   "(repeatable for --arch relational: e.g. 4- and 5-link data sets of one domain)")
     t.add_argument("--out", required=True, help="model folder")
+    t.add_argument("--arch", choices=["sequence", "relational"], default="sequence",
+                   help="sequence: the GPT over PDDL tokens (knows its training objects); relational: message "
+                   "passing over atoms, scores applicable actions (any objects, any number)")
     t.add_argument("--schedule", default="500,1000,2000,4000,8000", help="training-set sizes, in pairs")
     t.add_argument("--init", help="start from this model (transfer, e.g. MACRO -> NO-MACRO)")
-    t.add_argument("--epochs", type=float, default=5.0, help="epochs per schedule stage")
+    t.add_argument("--epochs", type=float, help="epochs per schedule stage (default 5 sequence, 10 relational)")
     t.add_argument("--seed", type=int, default=0)
-    t.add_argument("--batch-size", type=int, default=128)
-    t.add_argument("--lr", type=float, default=3e-3)
-    t.add_argument("--layers", type=int, default=3)
-    t.add_argument("--embd", type=int, default=96)
-    t.add_argument("--heads", type=int, default=4)
+    t.add_argument("--batch-size", type=int, help="default 128 sequence, 32 relational")
+    t.add_argument("--lr", type=float, help="default 3e-3 sequence, 1e-3 relational")
+    t.add_argument("--layers", type=int, default=3, help="sequence: transformer layers")
+    t.add_argument("--embd", type=int, default=96, help="sequence: embedding width")
+    t.add_argument("--heads", type=int, default=4, help="sequence: attention heads")
+    t.add_argument("--hidden", type=int, default=64, help="relational: object embedding width")
+    t.add_argument("--iterations", type=int, default=6, help="relational: message-passing iterations")
+    t.add_argument("--value-weight", type=float, default=0.1, help="relational: weight of the value-head loss")
     t.add_argument("--eval-n", type=int, default=200, help="validation problems planned after each stage")
-    t.add_argument("--mix", metavar="DATA", help="also train on this data set's training pairs (one model, both "
-                   "domains)")
+    t.add_argument("--mix", metavar="DATA", help="sequence: also train on this data set's training pairs (one model, "
+                   "both domains)")
     t.add_argument("--mix-n", type=int, default=2000, help="how many --mix pairs (default 2000)")
     t.add_argument("--threads", type=int, help="torch CPU threads (default: all cores)")
     t.add_argument("--quiet", action="store_true")
@@ -291,8 +313,12 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain)")
     pl.add_argument("--no-mask", action="store_true", help="free generation, as in the paper")
     pl.add_argument("--no-fallback", action="store_true", help="no symbolic completion if the model fails")
-    pl.add_argument("--fallback", choices=["bfs", "gbfs"], default="bfs", help="symbolic completion planner")
-    pl.add_argument("--max-steps", type=int, default=64)
+    pl.add_argument("--fallback", choices=["auto", "bfs", "gbfs"], default="auto",
+                    help="symbolic completion planner (auto: bfs for sequence models, gbfs for relational ones)")
+    pl.add_argument("--max-steps", type=int, help="model steps before giving up (default 64 for sequence models, "
+                    "5 x objects + 20 for relational ones)")
+    pl.add_argument("--no-search", action="store_true", help="relational: no value-guided search when the greedy "
+                    "policy stalls (straight to the fallback)")
     pl.add_argument("--json", action="store_true", help="a summary object after the plan")
     pl.set_defaults(func=_cmd_plan)
 
@@ -301,7 +327,8 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--problems", help="a folder of problem files")
     e.add_argument("--data", help="a data set folder: evaluate one split, teacher plans as the reference")
     e.add_argument("--split", default="test", help="with --data (default: test)")
-    e.add_argument("--fallback", choices=["bfs", "gbfs"], default="bfs", help="the model's symbolic fallback")
+    e.add_argument("--fallback", choices=["auto", "bfs", "gbfs"], default="auto",
+                   help="the model's symbolic fallback (auto: bfs for sequence models, gbfs for relational ones)")
     e.add_argument("--timeout", type=float, default=60.0, help="seconds per problem for symbolic planners")
     e.add_argument("--planner", choices=["model", "bfs", "gbfs", "fd", "fd-opt"], default="model")
     e.add_argument("--model")
@@ -323,7 +350,8 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--mode", choices=["spem", "sense-plan-act", "naive"],
                     help="default: spem for the model, sense-plan-act for symbolic planners")
     sm.add_argument("--model", help="model folder (default: the shipped model)")
-    sm.add_argument("--fallback", choices=["bfs", "gbfs"], default="bfs", help="the model's symbolic fallback")
+    sm.add_argument("--fallback", choices=["auto", "bfs", "gbfs"], default="auto",
+                    help="the model's symbolic fallback (auto: bfs for sequence models, gbfs for relational ones)")
     sm.add_argument("--disturbance-rate", type=float, default=0.0, help="human disturbances per second")
     sm.add_argument("--goal-change-rate", type=float, default=0.0, help="goal changes per second")
     sm.add_argument("--action-seconds", type=float, default=2.0, help="simulated duration of each action")

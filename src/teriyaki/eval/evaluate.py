@@ -123,7 +123,7 @@ OPTIMAL_TEACHERS = ("bfs", "fd-opt")
 def evaluate(domain_spec: str, problems_dir: str | Path | None, planner: str, model_path: str | None = None,
              out: str | Path | None = None, limit: int | None = None, mask: bool = True, fallback: bool = True,
              optimal: bool = True, progress: bool = True, time_limit: float | None = 60.0,
-             data: str | Path | None = None, split: str = "test", fallback_planner: str = "bfs") -> dict:
+             data: str | Path | None = None, split: str = "test", fallback_planner: str = "auto") -> dict:
     """Table 2 metrics of one planner. Reference lengths: a data set's teacher plans when `data` is given,
     else bfs's optimum (`optimal=False` skips them)."""
     from ..domains import resolve_domain  # noqa: PLC0415

@@ -35,11 +35,15 @@ def load_checkpoint(path: str | Path) -> tuple[GPT, Tokenizer, dict]:
     for name in (WEIGHTS, CONFIG, VOCAB):
         if not (path / name).exists():
             raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
-    meta = json.loads((path / CONFIG).read_text())
-    model = GPT(GPTConfig(**meta["gpt"]))
-    state = load_file(path / WEIGHTS)
-    state["head.weight"] = state["wte.weight"]
-    model.load_state_dict(state)
+    try:
+        meta = json.loads((path / CONFIG).read_text())
+        model = GPT(GPTConfig(**meta["gpt"]))
+        state = load_file(path / WEIGHTS)
+        state["head.weight"] = state["wte.weight"]
+        model.load_state_dict(state)
+    except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise TeriyakiError(f"{path}: not a loadable teriyaki model ({first})") from None
     model.eval()
     return model, Tokenizer.load(path / VOCAB), meta
 

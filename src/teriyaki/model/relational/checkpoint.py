@@ -1,0 +1,61 @@
+"""Relational checkpoints: safetensors weights + one JSON config (architecture, hyper-parameters and the
+domain vocabulary: types, predicates, action schemas; never object names)."""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from safetensors.torch import load_file, save_file
+
+from ...atomic import atomic_write_json
+from ...pddl import TeriyakiError
+from .graph import Vocabulary
+from .network import RelationalConfig, RelationalNet
+
+ARCH = "relational"
+WEIGHTS, CONFIG = "model.safetensors", "config.json"
+
+
+def save_relational(path: str | Path, net: RelationalNet, extra: dict | None = None) -> None:
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
+    fd, tmp = tempfile.mkstemp(dir=path, suffix=".tmp")
+    os.close(fd)
+    save_file(state, tmp)
+    os.replace(tmp, path / WEIGHTS)
+    atomic_write_json(path / CONFIG, {"arch": ARCH, "relational": net.cfg.to_dict(), "vocab": net.vocab.to_dict(),
+                                      **(extra or {})})
+
+
+def checkpoint_arch(path: str | Path) -> str:
+    """'relational' or 'sequence' (the GPT checkpoints, which predate the field), from config.json."""
+    config = Path(path) / CONFIG
+    if not config.exists():
+        raise TeriyakiError(f"{path}: not a teriyaki model (missing {CONFIG})")
+    try:
+        meta = json.loads(config.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise TeriyakiError(f"{config}: not a valid model config ({e})") from None
+    if not isinstance(meta, dict):
+        raise TeriyakiError(f"{config}: not a valid model config (expected a JSON object)")
+    return str(meta.get("arch", "sequence"))
+
+
+def load_relational(path: str | Path) -> tuple[RelationalNet, dict]:
+    path = Path(path)
+    for name in (WEIGHTS, CONFIG):
+        if not (path / name).exists():
+            raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
+    try:
+        meta = json.loads((path / CONFIG).read_text())
+        net = RelationalNet(Vocabulary.from_dict(meta["vocab"]), RelationalConfig(**meta["relational"]))
+        net.load_state_dict(load_file(path / WEIGHTS))
+    except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise TeriyakiError(f"{path}: not a loadable relational model ({first})") from None
+    net.eval()
+    return net, meta

@@ -1,0 +1,188 @@
+"""The relational planner: a greedy policy over the engine's applicable actions, streaming one action
+at a time; when the greedy policy stalls (every successor already visited) or runs past its step
+bound, a best-first search ordered by the model's value head continues from where it stands; the
+symbolic fallback is the last resort. Every action comes from `applicable_actions`, so every emitted
+action is applicable by construction, whatever the model scores.
+
+This is the state-fed setting: the engine gives the model the state before each action.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from ...pddl import GroundAction, Task, TeriyakiError
+from ..planner import PlanSummary
+from .checkpoint import load_relational
+from .graph import TaskGraphs, collate
+from .network import RelationalNet
+
+
+@dataclass
+class RelationalSummary(PlanSummary):
+    search_actions: int = 0  # of the model's actions, those found by the value-guided search
+    expanded: int = 0
+
+    @property
+    def greedy(self) -> bool:
+        """Reached the goal with the policy alone (no search, no fallback)."""
+        return self.reached_goal and self.search_actions == 0 and self.fallback_actions == 0
+
+
+class RelationalStream:
+    """Iterator over the actions of one plan, produced as they are chosen; `cancel()` stops it."""
+
+    def __init__(self, planner: RelationalPlanner, task: Task, state: int | None) -> None:
+        self.planner, self.task = planner, task
+        self.state = task.init if state is None else state
+        self.summary = RelationalSummary()
+        self.plan: list[GroundAction] = []
+        self._cancelled = False
+        self._iter = self._run()
+
+    def cancel(self) -> None:
+        self._cancelled = True
+
+    def __iter__(self) -> Iterator[GroundAction]:
+        return self
+
+    def __next__(self) -> GroundAction:
+        return next(self._iter)
+
+    def _emit(self, a: GroundAction, t0: float) -> GroundAction:
+        if self.summary.first_action_s is None:
+            self.summary.first_action_s = time.perf_counter() - t0
+        self.plan.append(a)
+        self.state = self.task.apply(self.state, a)
+        return a
+
+    def _run(self) -> Iterator[GroundAction]:
+        p, task, s = self.planner, self.task, self.summary
+        t0 = time.perf_counter()
+        graphs = p.graphs(task)
+        visited = {self.state}
+        max_steps = p.max_steps if p.max_steps is not None else 5 * len(task.objects) + 20
+        try:
+            while True:
+                if self._cancelled:
+                    s.stop_reason = "cancelled"
+                    return
+                if task.is_goal(self.state):
+                    s.stop_reason = "goal"
+                    break
+                if s.model_actions >= max_steps:
+                    s.stop_reason = "max-steps"
+                    break
+                options = [a for a in task.applicable_actions(self.state) if task.apply(self.state, a) not in visited]
+                if not options:
+                    s.stop_reason = "stalled"
+                    break
+                scores = p.action_scores(graphs, self.state, options)
+                action = options[int(torch.argmax(scores))]
+                s.model_actions += 1
+                yield self._emit(action, t0)
+                visited.add(self.state)
+            if not task.is_goal(self.state) and p.search and not self._cancelled:
+                plan = p.value_search(task, graphs, self.state, s)
+                for a in plan or []:
+                    if self._cancelled:
+                        return
+                    s.model_actions += 1
+                    s.search_actions += 1
+                    yield self._emit(a, t0)
+            s.reached_goal = task.is_goal(self.state)
+            if not s.reached_goal and p.fallback is not None and not self._cancelled:
+                from ...planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
+
+                result = PLANNERS[p.fallback](task, state=self.state, time_limit=p.fallback_time_limit)
+                for a in result.plan or []:
+                    if self._cancelled:
+                        return
+                    s.fallback_actions += 1
+                    yield self._emit(a, t0)
+                s.reached_goal = task.is_goal(self.state)
+        finally:
+            s.total_s = time.perf_counter() - t0
+
+
+class RelationalPlanner:
+    """Plans any problem of the model's domain, with any objects and any number of them."""
+
+    def __init__(self, net: RelationalNet, fallback: str | None = "gbfs", search: bool = True,
+                 max_steps: int | None = None, search_expansions: int = 5000, search_time_limit: float = 60.0,
+                 fallback_time_limit: float | None = 60.0, iterations: int | None = None, tag: str = "") -> None:
+        self.net = net.eval()
+        if iterations is not None:
+            self.net.cfg.iterations = iterations
+        self.fallback, self.search, self.max_steps = fallback, search, max_steps
+        self.search_expansions, self.search_time_limit = search_expansions, search_time_limit
+        self.fallback_time_limit = fallback_time_limit
+        self.tag = tag
+        self._graphs: dict[int, TaskGraphs] = {}
+
+    @classmethod
+    def load(cls, path: str | Path, mask: bool = True, **kw) -> RelationalPlanner:
+        if not mask:
+            raise TeriyakiError(f"{path}: a relational model only scores applicable actions; --no-mask is for "
+                                "sequence models")
+        net, meta = load_relational(path)
+        return cls(net, tag=meta.get("tag", ""), **kw)
+
+    def graphs(self, task: Task) -> TaskGraphs:
+        g = self._graphs.get(id(task))
+        if g is None or g.task is not task:
+            self.net.vocab.check_domain(task.domain, str(task.problem.file or "problem"))
+            if len(self._graphs) > 64:
+                self._graphs.clear()
+            g = self._graphs[id(task)] = TaskGraphs(self.net.vocab, task)
+        return g
+
+    def plan(self, task: Task, state: int | None = None) -> RelationalStream:
+        self.graphs(task)  # a wrong domain fails here, before any action
+        return RelationalStream(self, task, state)
+
+    @torch.no_grad()
+    def action_scores(self, graphs: TaskGraphs, state: int, actions: list[GroundAction]) -> torch.Tensor:
+        b = collate([graphs.encode(state)], [graphs.actions(actions)])
+        h, ctx = self.net.embed(b)
+        return self.net.action_scores(b, h, ctx)
+
+    @torch.no_grad()
+    def state_values(self, graphs: TaskGraphs, states: list[int]) -> list[float]:
+        b = collate([graphs.encode(s) for s in states])
+        h, ctx = self.net.embed(b)
+        return self.net.values(b, h, ctx).tolist()
+
+    def value_search(self, task: Task, graphs: TaskGraphs, start: int,
+                     summary: RelationalSummary) -> list[GroundAction] | None:
+        """Greedy best-first search on the value head (ties: fewer steps, then insertion order)."""
+        deadline = time.perf_counter() + self.search_time_limit
+        parent: dict[int, tuple[int, GroundAction] | None] = {start: None}
+        counter = itertools.count()
+        frontier = [(0.0, 0, next(counter), start)]
+        while frontier and summary.expanded < self.search_expansions and time.perf_counter() < deadline:
+            _, g, _, s = heapq.heappop(frontier)
+            if task.is_goal(s):
+                plan = []
+                while parent[s] is not None:
+                    s, a = parent[s]
+                    plan.append(a)
+                return plan[::-1]
+            summary.expanded += 1
+            new = []
+            for a in task.applicable_actions(s):
+                t = task.apply(s, a)
+                if t not in parent:
+                    parent[t] = (s, a)
+                    new.append(t)
+            if new:
+                for t, v in zip(new, self.state_values(graphs, new)):
+                    heapq.heappush(frontier, (v, g + 1, next(counter), t))
+        return None

@@ -1,0 +1,223 @@
+"""`teriyaki train --arch relational`: imitation of the teacher's (state, action) pairs, plus a value head
+trained on the teacher's remaining plan length. Growing training sets like the sequence model (a
+snapshot, validation planning and a CSV row per size); several data sets (e.g. 4- and 5-link
+joint_bar) may be pooled, as long as they share one domain.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from itertools import zip_longest
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from ...atomic import atomic_write_text
+from ...pddl import TeriyakiError
+from ...pddl.plan import Step
+from ...pddl.validate import validate
+from ..data import Pair, load_pairs
+from .checkpoint import load_relational, save_relational
+from .graph import ActionSet, Graph, TaskGraphs, Vocabulary, collate
+from .network import RelationalConfig, RelationalNet
+from .planner import RelationalPlanner
+
+
+@dataclass
+class RelationalTrainConfig:
+    data: list[Path]
+    out: Path
+    schedule: list[int] = field(default_factory=lambda: [500, 1000, 2000])
+    init: Path | None = None
+    epochs: float = 10.0  # per stage, over that stage's samples
+    seed: int = 0
+    batch_size: int = 32
+    lr: float = 1e-3
+    hidden: int = 64
+    iterations: int = 6
+    value_weight: float = 0.1
+    eval_n: int = 100
+    threads: int | None = None
+
+
+CSV_FIELDS = ["train_pairs", "train_samples", "steps", "seconds", "train_loss", "val_action_acc",
+              "greedy_valid_pct", "greedy_mean_steps", "search_valid_pct", "search_mean_steps", "teacher_mean_steps"]
+
+
+@dataclass
+class Sample:
+    graph: Graph
+    actions: ActionSet
+    target: int  # index of the teacher's action among the applicable ones; -1 at the goal
+    distance: int  # teacher's remaining plan length
+
+
+def samples_of(pairs: list[Pair], vocab: Vocabulary) -> list[Sample]:
+    out = []
+    for p in pairs:
+        task, graphs = p.task, TaskGraphs(vocab, p.task)
+        s = task.init
+        for i, a in enumerate(p.plan):
+            options = task.applicable_actions(s)
+            out.append(Sample(graphs.encode(s), graphs.actions(options), options.index(a), len(p.plan) - i))
+            s = task.apply(s, a)
+        out.append(Sample(graphs.encode(s), graphs.actions([]), -1, 0))
+    return out
+
+
+def _losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor, torch.Tensor, int, int]:
+    b = collate([x.graph for x in batch], [x.actions for x in batch])
+    h, ctx = net.embed(b)
+    scores = net.action_scores(b, h, ctx)
+    owner = torch.zeros(b.n_actions, dtype=torch.long)
+    for pos, _, graph in b.actions.values():
+        owner[pos] = graph
+    has = [i for i, x in enumerate(batch) if x.target >= 0]
+    policy = torch.zeros(())
+    correct = 0
+    if has:
+        peak = torch.full((b.n_graphs,), -1e9).scatter_reduce(0, owner, scores.detach(), "amax")
+        z = torch.zeros(b.n_graphs).index_add_(0, owner, torch.exp(scores - peak[owner]))
+        log_z = peak + torch.log(z.clamp_min(1e-30))
+        targets = torch.tensor([b.action_offsets[i] + batch[i].target for i in has])
+        idx = torch.tensor(has)
+        policy = (log_z[idx] - scores[targets]).mean()
+        correct = int((peak[idx] <= scores[targets].detach()).sum())
+    values = net.values(b, h, ctx)
+    value = F.smooth_l1_loss(values, torch.tensor([float(x.distance) for x in batch]))
+    return policy, value, correct, len(has)
+
+
+def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[dict]:
+    torch.set_num_threads(cfg.threads or os.cpu_count() or 1)
+    torch.manual_seed(cfg.seed)
+    train_pairs, val_pairs, domain = _load(cfg.data, cfg.eval_n)
+    if len(train_pairs) < cfg.schedule[0]:
+        raise TeriyakiError(f"{cfg.data[0]}: {len(train_pairs)} training pairs, schedule starts at {cfg.schedule[0]}")
+    schedule = [n for n in cfg.schedule if n <= len(train_pairs)]
+    if cfg.init is not None:
+        net, _ = load_relational(cfg.init)
+        net.vocab.check_domain(domain, str(cfg.init))
+    else:
+        net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
+    vocab = net.vocab
+    t0 = time.perf_counter()
+    samples = samples_of(train_pairs, vocab)
+    starts, k = [], 0  # stage n trains on the samples of the first n pairs
+    for p in train_pairs:
+        starts.append(k)
+        k += len(p.plan) + 1
+    starts.append(k)
+    val_samples = samples_of(val_pairs, vocab)
+    print(f"relational: {len(samples)} training samples from {len(train_pairs)} pairs in "
+          f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    out = Path(cfg.out)
+    meta = {"tag": domain.name.upper(), "data": [str(d) for d in cfg.data], "seed": cfg.seed,
+            "domain_name": domain.name, "schedule": schedule, "epochs": cfg.epochs, "batch_size": cfg.batch_size,
+            "lr": cfg.lr, "value_weight": cfg.value_weight, "init": str(cfg.init) if cfg.init else None}
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    rows: list[dict] = []
+    for n in schedule:
+        t_stage = time.perf_counter()
+        stage = samples[:starts[n]]
+        steps, loss = _train_stage(net, opt, stage, cfg, n, progress)
+        row = {"train_pairs": n, "train_samples": len(stage), "steps": steps,
+               "seconds": round(time.perf_counter() - t_stage, 1), "train_loss": round(loss, 4),
+               **_evaluate(net, val_samples, val_pairs)}
+        save_relational(out / "snapshots" / f"n{n:05d}", net, {**meta, "train_pairs": n})
+        rows.append(row)
+        _write_rows(out / "metrics.csv", rows)
+        print(f"[{n} pairs] " + ", ".join(f"{k}={v}" for k, v in row.items() if k != "train_pairs"), file=sys.stderr)
+    save_relational(out, net, {**meta, "train_pairs": schedule[-1],
+                               "train_seconds": round(time.perf_counter() - t0, 1)})
+    return rows
+
+
+def _load(data: list[Path], eval_n: int) -> tuple[list[Pair], list[Pair], object]:
+    """Training pairs of every data set, interleaved (so every stage sees each), and validation pairs."""
+    trains, vals, domain = [], [], None
+    for d in data:
+        tr, _ = load_pairs(d, "train")
+        va, _ = load_pairs(d, "validation", limit=max(1, eval_n // len(data)))
+        dom = tr[0].task.domain if tr else None
+        if domain is None:
+            domain = dom
+        elif dom is not None and (dom.name, set(dom.actions)) != (domain.name, set(domain.actions)):
+            raise TeriyakiError(f"{d}: data sets for one relational model must share a domain "
+                                f"({dom.name} vs {domain.name})")
+        trains.append(tr)
+        vals += va
+    if domain is None:
+        raise TeriyakiError(f"{data[0]}: no training pairs")
+    merged = [p for group in zip_longest(*trains) for p in group if p is not None]
+    return merged, vals, domain
+
+
+def _train_stage(net: RelationalNet, opt: torch.optim.Optimizer, samples: list[Sample], cfg: RelationalTrainConfig,
+                 n: int, progress: bool) -> tuple[int, float]:
+    net.train()
+    rng = random.Random(cfg.seed * 1000 + n)
+    total = max(1, int(cfg.epochs * math.ceil(len(samples) / cfg.batch_size)))
+    warmup = min(100, total // 10 + 1)
+    bar = tqdm(total=total, desc=f"train {n} pairs", disable=not progress, file=sys.stderr)
+    step, ema = 0, None
+    order = list(range(len(samples)))
+    while step < total:
+        rng.shuffle(order)
+        for i in range(0, len(order), cfg.batch_size):
+            if step >= total:
+                break
+            lr = cfg.lr * min(1.0, (step + 1) / warmup) * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
+            for group in opt.param_groups:
+                group["lr"] = lr
+            policy, value, _, _ = _losses(net, [samples[j] for j in order[i:i + cfg.batch_size]])
+            loss = policy + cfg.value_weight * value
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+            opt.step()
+            step += 1
+            ema = loss.item() if ema is None else 0.98 * ema + 0.02 * loss.item()
+            bar.update(1)
+            bar.set_postfix(loss=f"{ema:.4f}", refresh=False)
+    bar.close()
+    net.eval()
+    return total, float(ema or 0.0)
+
+
+@torch.no_grad()
+def _evaluate(net: RelationalNet, val_samples: list[Sample], pairs: list[Pair]) -> dict:
+    correct = count = 0
+    for i in range(0, len(val_samples), 64):
+        _, _, c, k = _losses(net, val_samples[i:i + 64])
+        correct, count = correct + c, count + k
+    out = {"val_action_acc": round(100.0 * correct / max(1, count), 2)}
+    teacher = statistics.mean(len(p.plan) for p in pairs) if pairs else None
+    for label, search in (("greedy", False), ("search", True)):
+        planner = RelationalPlanner(net, fallback=None, search=search, search_expansions=2000, search_time_limit=10)
+        ok, lengths = 0, []
+        for p in pairs:
+            stream = planner.plan(p.task)
+            plan = list(stream)
+            good = stream.summary.reached_goal and validate(p.task, [Step(a.name, a.args) for a in plan]).valid
+            ok += good
+            if good:
+                lengths.append(len(plan))
+        out[f"{label}_valid_pct"] = round(100.0 * ok / max(1, len(pairs)), 2)
+        out[f"{label}_mean_steps"] = round(statistics.mean(lengths), 3) if lengths else None
+    out["teacher_mean_steps"] = round(teacher, 3) if teacher is not None else None
+    return out
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
+    lines = [",".join(CSV_FIELDS)]
+    lines += [",".join("" if r.get(k) is None else str(r.get(k)) for k in CSV_FIELDS) for r in rows]
+    atomic_write_text(path, "\n".join(lines) + "\n")
