@@ -44,3 +44,24 @@ def test_plan_cli_streams_ipc_lines_then_json(reference) -> None:
     assert lines[0].startswith("0.00100: (")
     task = Task.from_files(resolve_domain("joint_bar_macro"), problem)
     assert validate(task, plan).valid
+
+
+def test_shipped_blocksworld_model_plans_any_number_of_blocks() -> None:
+    from teriyaki.domains import blocksworld
+    from teriyaki.model.relational import RelationalPlanner
+    from teriyaki.model.shipped import shipped_relational
+    from teriyaki.pddl import load_problem_text
+
+    path = shipped_relational("blocksworld")
+    assert path is not None and sum(f.stat().st_size for f in path.iterdir()) <= 20 * 2**20
+    domain = resolve_domain("blocksworld")
+    planner = load_planner("blocksworld", domain)
+    assert isinstance(planner, RelationalPlanner)
+    greedy = 0
+    for text in blocksworld.generate(3, 77, min_blocks=25, max_blocks=25):
+        task = Task(domain, load_problem_text(text, domain))
+        stream = planner.plan(task)
+        plan = list(stream)
+        assert validate(task, [Step(a.name, a.args) for a in plan]).valid
+        greedy += stream.summary.greedy
+    assert greedy >= 2  # the policy itself, not the search or the fallback, does the planning

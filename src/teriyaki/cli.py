@@ -11,7 +11,7 @@ from pathlib import Path
 from .pddl.errors import TeriyakiError
 
 EXIT_BAD_INPUT = 2
-INFERENCE_COMMANDS = ("plan", "evaluate", "simulate", "report")
+INFERENCE_COMMANDS = ("plan", "evaluate", "simulate", "report", "plan-task")
 
 
 def _inference_threads() -> None:
@@ -163,6 +163,31 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(f"teriyaki: plan does not reach the goal ({s.stop_reason}{': ' + s.error if s.error else ''})",
               file=sys.stderr)
     return 0 if s.reached_goal else 1
+
+
+def _cmd_learn(args: argparse.Namespace) -> int:
+    from .ipc.learn import LearnConfig, learn
+
+    cfg = LearnConfig(dk=Path(args.dk), domain=Path(args.domain), tasks=[Path(t) for t in args.tasks],
+                      teacher_time=args.teacher_time, time_budget=args.time_budget, epochs=args.epochs,
+                      hidden=args.hidden, iterations=args.iterations, workers=args.workers, seed=args.seed,
+                      threads=args.threads)
+    summary = learn(cfg, progress=not args.quiet)
+    print(json.dumps(summary))
+    print(f"domain knowledge written to {args.dk}{' (stopped by a signal)' if summary['stopped'] else ''}",
+          file=sys.stderr)
+    return 0
+
+
+def _cmd_plan_task(args: argparse.Namespace) -> int:
+    from .ipc.plan_task import plan_task
+
+    r = plan_task(args.dk, args.domain, args.task, args.plan, time_limit=args.time_limit,
+                  fallback=None if args.no_fallback else "gbfs")
+    print(json.dumps({**r.__dict__, "plan_file": str(r.plan_file) if r.plan_file else None}))
+    if not r.solved:
+        print(f"teriyaki: no plan written: {r.stop_reason}{': ' + r.error if r.error else ''}", file=sys.stderr)
+    return 0 if r.solved else 1
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -378,6 +403,31 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fd-timeout", type=float, default=30.0)
     r.add_argument("--quiet", action="store_true")
     r.set_defaults(func=_cmd_report)
+
+    lr = sub.add_parser("learn", help="IPC learning track: learn domain knowledge DK from training tasks")
+    lr.add_argument("dk", help="domain knowledge file to write (one safetensors file, written atomically)")
+    lr.add_argument("domain")
+    lr.add_argument("tasks", nargs="+", metavar="TASK")
+    lr.add_argument("--teacher-time", type=float, default=20.0, help="seconds per task for each teacher planner "
+                    "(gbfs, and Fast Downward lama-first when installed)")
+    lr.add_argument("--time-budget", type=float, default=3600.0, help="seconds for the whole run")
+    lr.add_argument("--epochs", type=int, default=40)
+    lr.add_argument("--hidden", type=int, default=64)
+    lr.add_argument("--iterations", type=int, default=6)
+    lr.add_argument("--workers", type=int, default=os.cpu_count() or 1, help="teacher processes")
+    lr.add_argument("--seed", type=int, default=0)
+    lr.add_argument("--threads", type=int, help="torch threads (default 1)")
+    lr.add_argument("--quiet", action="store_true")
+    lr.set_defaults(func=_cmd_learn)
+
+    pt = sub.add_parser("plan-task", help="IPC learning track: plan TASK with DK, write PLAN.1 if it is valid")
+    pt.add_argument("dk")
+    pt.add_argument("domain")
+    pt.add_argument("task")
+    pt.add_argument("plan", help="plan file prefix: the plan goes to PLAN.1")
+    pt.add_argument("--time-limit", type=float, default=1800.0, help="seconds (default 1800, the competition's)")
+    pt.add_argument("--no-fallback", action="store_true", help="the learned policy and its search only")
+    pt.set_defaults(func=_cmd_plan_task)
 
     g = sub.add_parser("generate", help="write random problems of a domain family (built-in or a plug-in)")
     g.add_argument("--domain", required=True, help="built-in family (joint_bar_macro, joint_bar_no_macro, "

@@ -78,3 +78,23 @@ def line_plot(path: str | Path, xs: list, series: dict[str, list[float | None]],
     ax.legend(fontsize=8)
     fig.tight_layout()
     save(fig, path)
+
+
+def xy_plot(path: str | Path, curves: dict[str, tuple[list[float], list[float | None]]], xlabel: str, ylabel: str,
+            logx: bool = False, ylim: tuple[float, float] | None = None) -> None:
+    """One line per curve, each with its own x values (e.g. validity against training pairs per model)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, (xs, ys) in curves.items():
+        ax.plot(xs, [float("nan") if y is None else y for y in ys], "o-" if "relational" in label else "s--",
+                label=label)
+    if logx:
+        ax.set_xscale("log", base=2)
+    if ylim:
+        ax.set_ylim(*ylim)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save(fig, path)

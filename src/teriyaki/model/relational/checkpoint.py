@@ -8,6 +8,7 @@ import os
 import tempfile
 from pathlib import Path
 
+from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 
 from ...atomic import atomic_write_json
@@ -31,8 +32,28 @@ def save_relational(path: str | Path, net: RelationalNet, extra: dict | None = N
                                       **(extra or {})})
 
 
+def save_dk(path: str | Path, net: RelationalNet, extra: dict | None = None) -> None:
+    """The single-file form (the IPC learning track's domain knowledge file): weights, with the config in
+    the safetensors metadata; written to a temporary file beside it, then renamed over it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().contiguous().clone() for k, v in net.state_dict().items()}
+    config = {"arch": ARCH, "relational": net.cfg.to_dict(), "vocab": net.vocab.to_dict(), **(extra or {})}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        save_file(state, tmp, metadata={"teriyaki": json.dumps(config, sort_keys=True)})
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def checkpoint_arch(path: str | Path) -> str:
-    """'relational' or 'sequence' (the GPT checkpoints, which predate the field), from config.json."""
+    """'relational' or 'sequence' (the GPT checkpoints, which predate the field), from config.json; a
+    single file is a relational DK."""
+    if Path(path).is_file():
+        return ARCH
     config = Path(path) / CONFIG
     if not config.exists():
         raise TeriyakiError(f"{path}: not a teriyaki model (missing {CONFIG})")
@@ -46,7 +67,10 @@ def checkpoint_arch(path: str | Path) -> str:
 
 
 def load_relational(path: str | Path) -> tuple[RelationalNet, dict]:
+    """A model folder (model.safetensors + config.json) or a single-file DK (see `save_dk`)."""
     path = Path(path)
+    if path.is_file():
+        return _load_dk(path)
     for name in (WEIGHTS, CONFIG):
         if not (path / name).exists():
             raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
@@ -57,5 +81,18 @@ def load_relational(path: str | Path) -> tuple[RelationalNet, dict]:
     except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise TeriyakiError(f"{path}: not a loadable relational model ({first})") from None
+    net.eval()
+    return net, meta
+
+
+def _load_dk(path: Path) -> tuple[RelationalNet, dict]:
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = json.loads((f.metadata() or {})["teriyaki"])
+        net = RelationalNet(Vocabulary.from_dict(meta["vocab"]), RelationalConfig(**meta["relational"]))
+        net.load_state_dict(load_file(path))
+    except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise TeriyakiError(f"{path}: not a teriyaki domain knowledge file ({first})") from None
     net.eval()
     return net, meta

@@ -80,6 +80,9 @@ class RelationalStream:
                 if s.model_actions >= max_steps:
                     s.stop_reason = "max-steps"
                     break
+                if p.deadline is not None and time.perf_counter() > p.deadline:
+                    s.stop_reason = "time-limit"
+                    break
                 options = [a for a in task.applicable_actions(self.state) if task.apply(self.state, a) not in visited]
                 if not options:
                     s.stop_reason = "stalled"
@@ -101,7 +104,14 @@ class RelationalStream:
             if not s.reached_goal and p.fallback is not None and not self._cancelled:
                 from ...planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
 
-                result = PLANNERS[p.fallback](task, state=self.state, time_limit=p.fallback_time_limit)
+                limit = p.fallback_time_limit
+                if p.deadline is not None:
+                    limit = max(0.1, min(limit or float("inf"), p.deadline - time.perf_counter()))
+                try:
+                    result = PLANNERS[p.fallback](task, state=self.state, time_limit=limit)
+                except TeriyakiError as e:  # the fallback's timeout: the plan stops short of the goal
+                    s.error = str(e)
+                    return
                 for a in result.plan or []:
                     if self._cancelled:
                         return
@@ -117,7 +127,8 @@ class RelationalPlanner:
 
     def __init__(self, net: RelationalNet, fallback: str | None = "gbfs", search: bool = True,
                  max_steps: int | None = None, search_expansions: int = 5000, search_time_limit: float = 60.0,
-                 fallback_time_limit: float | None = 60.0, iterations: int | None = None, tag: str = "") -> None:
+                 fallback_time_limit: float | None = 60.0, iterations: int | None = None, tag: str = "",
+                 deadline: float | None = None) -> None:
         self.net = net.eval()
         if iterations is not None:
             self.net.cfg.iterations = iterations
@@ -125,6 +136,7 @@ class RelationalPlanner:
         self.search_expansions, self.search_time_limit = search_expansions, search_time_limit
         self.fallback_time_limit = fallback_time_limit
         self.tag = tag
+        self.deadline = deadline  # time.perf_counter() value after which no phase starts or goes on
         self._graphs: dict[int, TaskGraphs] = {}
 
     @classmethod
@@ -164,6 +176,8 @@ class RelationalPlanner:
                      summary: RelationalSummary) -> list[GroundAction] | None:
         """Greedy best-first search on the value head (ties: fewer steps, then insertion order)."""
         deadline = time.perf_counter() + self.search_time_limit
+        if self.deadline is not None:
+            deadline = min(deadline, self.deadline)
         parent: dict[int, tuple[int, GroundAction] | None] = {start: None}
         counter = itertools.count()
         frontier = [(0.0, 0, next(counter), start)]

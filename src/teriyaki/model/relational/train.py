@@ -73,7 +73,7 @@ def samples_of(pairs: list[Pair], vocab: Vocabulary) -> list[Sample]:
     return out
 
 
-def _losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor, torch.Tensor, int, int]:
+def batch_losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor, torch.Tensor, int, int]:
     b = collate([x.graph for x in batch], [x.actions for x in batch])
     h, ctx = net.embed(b)
     scores = net.action_scores(b, h, ctx)
@@ -178,7 +178,7 @@ def _train_stage(net: RelationalNet, opt: torch.optim.Optimizer, samples: list[S
             lr = cfg.lr * min(1.0, (step + 1) / warmup) * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
             for group in opt.param_groups:
                 group["lr"] = lr
-            policy, value, _, _ = _losses(net, [samples[j] for j in order[i:i + cfg.batch_size]])
+            policy, value, _, _ = batch_losses(net, [samples[j] for j in order[i:i + cfg.batch_size]])
             loss = policy + cfg.value_weight * value
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -197,7 +197,7 @@ def _train_stage(net: RelationalNet, opt: torch.optim.Optimizer, samples: list[S
 def _evaluate(net: RelationalNet, val_samples: list[Sample], pairs: list[Pair]) -> dict:
     correct = count = 0
     for i in range(0, len(val_samples), 64):
-        _, _, c, k = _losses(net, val_samples[i:i + 64])
+        _, _, c, k = batch_losses(net, val_samples[i:i + 64])
         correct, count = correct + c, count + k
     out = {"val_action_acc": round(100.0 * correct / max(1, count), 2)}
     teacher = statistics.mean(len(p.plan) for p in pairs) if pairs else None

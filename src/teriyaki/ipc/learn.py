@@ -1,0 +1,170 @@
+"""`teriyaki learn DK DOMAIN TASK...`: the IPC 2023 learning track's learner entry point.
+
+The training tasks are solved by the pipeline's planners (the teacher: the shorter valid plan of gbfs
+and, when installed, Fast Downward lama-first, each under a time limit), the relational model is
+trained on their (state, action) pairs, and the domain knowledge DK (one safetensors file holding
+the weights and, in its metadata, the model's config) is rewritten atomically after every epoch.
+SIGTERM or Ctrl-C ends training after the current step, and the DK then on disk is the latest
+complete one.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import signal
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from ..model.data import Pair
+from ..model.relational.checkpoint import save_dk
+from ..model.relational.graph import Vocabulary
+from ..model.relational.network import RelationalConfig, RelationalNet
+from ..model.relational.train import batch_losses, samples_of
+from ..pddl import Task, TeriyakiError, load_domain, load_problem
+from ..pddl.plan import Step
+from ..pddl.validate import validate
+from ..planners import PLANNERS, NoPlan, PlannerTimeout
+from ..planners.external import fast_downward_driver
+
+
+@dataclass
+class LearnConfig:
+    dk: Path
+    domain: Path
+    tasks: list[Path]
+    teacher_time: float = 20.0  # seconds per training task and teacher planner
+    time_budget: float = 3600.0  # seconds for the whole learn run (teacher + training)
+    epochs: int = 40
+    hidden: int = 64
+    iterations: int = 6
+    batch_size: int = 32
+    lr: float = 1e-3
+    value_weight: float = 0.1
+    workers: int = os.cpu_count() or 1
+    seed: int = 0
+    threads: int | None = None
+
+
+def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, list[tuple[str, tuple]] | None, str]:
+    """The shortest valid plan our teachers find for one task (run in a worker process)."""
+    domain = load_domain(domain_file)
+    task = Task(domain, load_problem(task_file, domain))
+    best, used = None, ""
+    teachers = ["gbfs"] + (["fd"] if fast_downward_driver() is not None else [])
+    for name in teachers:
+        try:
+            plan = PLANNERS[name](task, time_limit=teacher_time).plan
+        except (PlannerTimeout, NoPlan, TeriyakiError):
+            continue
+        if plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid:
+            if best is None or len(plan) < len(best):
+                best, used = plan, name
+    return task_file, None if best is None else [(a.name, a.args) for a in best], used
+
+
+def learn(cfg: LearnConfig, progress: bool = True) -> dict:
+    t0 = time.perf_counter()
+    torch.set_num_threads(cfg.threads or 1)
+    torch.manual_seed(cfg.seed)
+    domain = load_domain(cfg.domain)
+    tasks = {str(f): Task(domain, load_problem(f, domain)) for f in cfg.tasks}  # bad input fails here, first
+    with _StopFlag() as stop:  # from here on SIGTERM / Ctrl-C end the run with a readable DK
+        pairs, teachers = _teach(cfg, tasks, stop, progress)
+        if not pairs and not stop.set:
+            raise TeriyakiError(f"{cfg.domain}: no training task was solved by the teacher within "
+                                f"{cfg.teacher_time} s")
+        net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
+        samples = samples_of(pairs, net.vocab)
+        meta = {"tag": domain.name.upper(), "domain_name": domain.name, "train_tasks": len(cfg.tasks),
+                "solved_tasks": len(pairs), "teachers": teachers, "samples": len(samples), "seed": cfg.seed,
+                "teacher_seconds": round(time.perf_counter() - t0, 1)}
+        epoch, step, loss = _fit(cfg, net, samples, meta, stop, progress, t0)
+    return {**meta, "epochs": epoch, "steps": step, "train_loss": loss, "stopped": stop.set,
+            "seconds": round(time.perf_counter() - t0, 1)}
+
+
+def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: bool) -> tuple[list[Pair], dict]:
+    pairs, teachers = [], {}
+    with ProcessPoolExecutor(max_workers=max(1, cfg.workers)) as pool:
+        jobs = [pool.submit(_solve, str(cfg.domain), f, cfg.teacher_time) for f in tasks]
+        for job in tqdm(jobs, desc="teacher", disable=not progress, file=sys.stderr):
+            if stop.set:
+                for j in jobs:
+                    j.cancel()
+                break
+            f, plan, used = job.result()
+            if plan is not None:
+                task = tasks[f]
+                pairs.append(Pair(Path(f).stem, task, [task.find_action(n, a) for n, a in plan]))
+                teachers[used] = teachers.get(used, 0) + 1
+    return pairs, teachers
+
+
+def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: _StopFlag, progress: bool,
+         t0: float) -> tuple[int, int, float]:
+    """Epochs until `cfg.epochs`, the time budget or a stop signal; the DK is rewritten after each."""
+    opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
+    rng = random.Random(cfg.seed)
+    total = cfg.epochs * max(1, math.ceil(len(samples) / cfg.batch_size))
+    step, epoch, ema = 0, 0, 0.0
+    order = list(range(len(samples)))
+    bar = tqdm(total=total, desc="train", disable=not progress, file=sys.stderr)
+
+    def write() -> None:
+        net.eval()
+        save_dk(cfg.dk, net, {**meta, "epochs": epoch, "steps": step, "train_loss": round(ema, 4),
+                              "learn_seconds": round(time.perf_counter() - t0, 1)})
+
+    while samples and epoch < cfg.epochs and not stop.set and time.perf_counter() - t0 < cfg.time_budget:
+        net.train()
+        rng.shuffle(order)
+        for i in range(0, len(order), cfg.batch_size):
+            if stop.set:
+                break
+            for group in opt.param_groups:
+                group["lr"] = cfg.lr * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
+            policy, value, _, _ = batch_losses(net, [samples[j] for j in order[i:i + cfg.batch_size]])
+            loss = policy + cfg.value_weight * value
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+            opt.step()
+            step += 1
+            ema = loss.item() if step == 1 else 0.98 * ema + 0.02 * loss.item()
+            bar.update(1)
+            bar.set_postfix(loss=f"{ema:.4f}", refresh=False)
+        else:
+            epoch += 1
+            write()
+    bar.close()
+    if epoch == 0:  # stopped before one whole epoch: still leave a readable DK
+        write()
+    return epoch, step, round(ema, 4)
+
+
+class _StopFlag:
+    """SIGTERM / SIGINT set a flag instead of killing the process, so the DK is written whole."""
+
+    def __init__(self) -> None:
+        self.set = False
+        self._old: dict[int, object] = {}
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.set = True
+
+    def __enter__(self) -> _StopFlag:
+        for sig in (signal.SIGTERM, signal.SIGINT):
+            self._old[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
