@@ -1,0 +1,103 @@
+"""The IPC learning track's entry points: `learn` then `plan-task` end to end on a real IPC domain,
+SIGTERM during `learn`, a plan the validator rejects is never written, malformed input."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from teriyaki.ipc import plan_task as plan_task_module
+from teriyaki.ipc.plan_task import plan_task
+from teriyaki.model.relational import load_relational
+from teriyaki.pddl import Task, load_domain, load_problem
+from teriyaki.pddl.plan import read_plan
+from teriyaki.pddl.validate import ValidationResult, validate
+
+IPC = Path(os.environ.get("TERIYAKI_IPC2023", Path(__file__).resolve().parents[2] / "shared" / "ipc2023-learning"))
+FERRY = IPC / "ferry"
+
+
+def cli(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "teriyaki.cli", *args], capture_output=True, text=True, timeout=600,
+                          **kw)
+
+
+@pytest.fixture(scope="module")
+def ferry_dk(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    if not FERRY.is_dir():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    dk = tmp_path_factory.mktemp("ipc") / "ferry.dk"
+    tasks = [str(FERRY / "training" / "easy" / f"p0{i}.pddl") for i in (1, 2)]
+    r = cli("learn", str(dk), str(FERRY / "domain.pddl"), *tasks, "--teacher-time", "10", "--epochs", "20",
+            "--workers", "1", "--quiet")
+    assert r.returncode == 0, r.stderr
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["solved_tasks"] == 2 and summary["epochs"] == 20 and not summary["stopped"]
+    return dk
+
+
+def test_learn_then_plan_task_writes_a_valid_plan(ferry_dk: Path, tmp_path: Path) -> None:
+    task_file = FERRY / "testing" / "easy" / "p01.pddl"
+    r = cli("plan-task", str(ferry_dk), str(FERRY / "domain.pddl"), str(task_file), str(tmp_path / "plan"),
+            "--time-limit", "60")
+    assert r.returncode == 0, r.stderr
+    plan = tmp_path / "plan.1"
+    assert plan.exists() and plan.read_text().startswith("0.00100: (")
+    domain = load_domain(FERRY / "domain.pddl")
+    assert validate(Task(domain, load_problem(task_file, domain)), read_plan(plan)).valid
+    assert json.loads(r.stdout.strip().splitlines()[-1])["solved"]
+
+
+def test_a_plan_the_validator_rejects_is_never_written(ferry_dk: Path, tmp_path: Path,
+                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(plan_task_module, "validate", lambda task, plan: ValidationResult(False, len(plan)))
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "plan",
+                  time_limit=60)
+    assert not r.solved and not (tmp_path / "plan.1").exists()
+
+
+def test_sigterm_during_learn_leaves_a_readable_dk(tmp_path: Path) -> None:
+    if not FERRY.is_dir():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    dk = tmp_path / "ferry.dk"
+    tasks = [str(FERRY / "training" / "easy" / f"p0{i}.pddl") for i in range(1, 7)]
+    proc = subprocess.Popen([sys.executable, "-m", "teriyaki.cli", "learn", str(dk), str(FERRY / "domain.pddl"),
+                             *tasks, "--epochs", "100000", "--workers", "1", "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while not dk.exists() and time.time() < deadline:  # the first epoch has been written
+        time.sleep(0.2)
+    assert dk.exists()
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    summary = json.loads(out.strip().splitlines()[-1])
+    assert summary["stopped"] and summary["epochs"] >= 1
+    net, meta = load_relational(dk)
+    assert meta["epochs"] == summary["epochs"] and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_malformed_task_and_bad_dk_are_one_line_errors(ferry_dk: Path, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.pddl"
+    bad.write_text("(define (problem p) (:domain ferry) (:objects c1 - car) (:init (at-ferry l9)) (:goal (and)")
+    r = cli("plan-task", str(ferry_dk), str(FERRY / "domain.pddl"), str(bad), str(tmp_path / "plan"))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and r.stderr.startswith("teriyaki: error:")
+    r = cli("learn", str(tmp_path / "x.dk"), str(FERRY / "domain.pddl"), str(bad))
+    assert r.returncode == 2 and r.stderr.count("\n") == 1 and not (tmp_path / "x.dk").exists()
+    junk = tmp_path / "junk.dk"
+    junk.write_bytes(b"\x00" * 64)
+    r = cli("plan-task", str(junk), str(FERRY / "domain.pddl"), str(FERRY / "testing" / "easy" / "p01.pddl"),
+            str(tmp_path / "plan"))
+    assert r.returncode == 2 and "not a teriyaki domain knowledge file" in r.stderr
+    other = IPC / "blocksworld" / "domain.pddl"
+    r = cli("plan-task", str(ferry_dk), str(other), str(IPC / "blocksworld" / "testing" / "easy" / "p01.pddl"),
+            str(tmp_path / "plan"))
+    assert r.returncode == 2 and "trained on domain 'ferry'" in r.stderr
