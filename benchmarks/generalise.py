@@ -157,8 +157,10 @@ def render() -> None:
              "State-fed setting (the engine gives the model the state before each action). Relational model: "
              "greedy policy over the applicable actions, then value-guided search if the policy stalls, then "
              "the gbfs fallback; 'greedy policy alone' counts plans that needed neither. All plans validated.", ""]
+    order = ["relational", "sequence", "gbfs", "bfs", "lama-first"]
     for domain_spec, table in results.items():
-        sizes = list(table)
+        sizes = [s for s in SIZES.get(domain_spec, []) if s in table] + sorted(set(table) - set(SIZES[domain_spec]))
+        table = {s: {p: table[s][p] for p in sorted(table[s], key=order.index)} for s in sizes}
         lines += [f"## {domain_spec}", ""]
         for size in sizes:
             entry = table[size]
@@ -172,7 +174,7 @@ def render() -> None:
                 if r.get("errors") and not r["valid_pct"]:
                     lines.append(f"| ↳ {r['errors'][0]} |" + " |" * (len(cols) - 1))
             lines.append("")
-        planners = sorted({p for e in table.values() for p in e})
+        planners = sorted({p for e in table.values() for p in e}, key=order.index)
         for key, label, log in [("valid_pct", "valid plans (%)", False), ("mean_steps", "mean plan length", False),
                                 ("t_median_s", "full plan, median (s)", True)]:
             series = {p: [table[s].get(p, {}).get(key) for s in sizes] for p in planners}
