@@ -181,7 +181,42 @@ def render() -> None:
             name = f"generalisation_{domain_spec}_{key}.png"
             line_plot(OUT / name, sizes, series, "problem size", label, log=log)
             lines += [f"![{label}]({name})", ""]
+    curves = sample_efficiency()
+    if curves:
+        lines += ["## Sample efficiency", "", "| model | training pairs | valid % on its validation split |",
+                  "|---|---|---|"]
+        lines += [f"| {label} | {', '.join(map(str, xs))} | {', '.join(map(str, ys))} |"
+                  for label, (xs, ys) in curves.items()]
+        lines.append("")
     atomic_write_text(OUT / "generalisation_table.md", "\n".join(lines) + "\n")
+
+
+# (label, metrics CSV written by `teriyaki train`, column): validity on the run's own validation split
+CURVES = [("blocksworld relational, greedy alone (4-9 blocks)", "train_blocksworld_relational_curve_metrics.csv",
+           "greedy_valid_pct"),
+          ("blocksworld sequence, masked no fallback (4-7 blocks)", "train_blocksworld47_metrics.csv",
+           "masked_no_fallback_valid_pct"),
+          ("joint_bar relational, greedy alone (4+5 links)", "train_joint_bar_relational_metrics.csv",
+           "greedy_valid_pct"),
+          ("joint_bar sequence, masked no fallback (4 links)", "train_macro_metrics.csv",
+           "masked_no_fallback_valid_pct")]
+
+
+def sample_efficiency() -> dict[str, tuple[list[int], list[float]]]:
+    import csv  # noqa: PLC0415
+
+    from teriyaki.plots import xy_plot  # noqa: PLC0415
+
+    curves = {}
+    for label, name, key in CURVES:
+        path = Path("reports") / name
+        if path.exists():
+            rows = list(csv.DictReader(path.open()))
+            curves[label] = ([int(r["train_pairs"]) for r in rows], [float(r[key]) for r in rows])
+    if curves:
+        xy_plot(OUT / "generalisation_sample_efficiency.png", curves, "training pairs",
+                "valid plans without fallback, validation split (%)", logx=True, ylim=(0, 102))
+    return curves
 
 
 def _cell(v, key: str) -> str:

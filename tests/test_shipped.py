@@ -65,3 +65,25 @@ def test_shipped_blocksworld_model_plans_any_number_of_blocks() -> None:
         assert validate(task, [Step(a.name, a.args) for a in plan]).valid
         greedy += stream.summary.greedy
     assert greedy >= 2  # the policy itself, not the search or the fallback, does the planning
+
+
+def test_joint_bar_builtin_routes_other_sizes_to_the_relational_model(reference, tmp_path) -> None:
+    from teriyaki.domains import joint_bar
+    from teriyaki.model.relational import RelationalPlanner
+    from teriyaki.model.shipped import RoutingPlanner
+
+    domain = resolve_domain("joint_bar_macro")
+    planner = load_planner("joint_bar_macro", domain)
+    assert isinstance(planner, RoutingPlanner)
+    four = Task.from_files(domain, sorted(PROBLEMS.glob("*.pddl"))[0])
+    assert planner.choose(four) is planner.sequence  # the paper's size: the sequence model, as before
+    problem = tmp_path / "six_links.pddl"
+    problem.write_text(joint_bar.generate_texts(1, 3, links=6)[0])
+    six = Task.from_files(domain, problem)
+    assert isinstance(planner.choose(six), RelationalPlanner)
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan", "joint_bar_macro", str(problem), "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.strip().splitlines()
+    summary = json.loads(lines[-1])
+    assert summary["reached_goal"] and validate(six, parse_plan("\n".join(lines[:-1]))).valid
