@@ -215,7 +215,8 @@ def sample_efficiency() -> dict[str, tuple[list[int], list[float]]]:
             curves[label] = ([int(r["train_pairs"]) for r in rows], [float(r[key]) for r in rows])
     if curves:
         xy_plot(OUT / "generalisation_sample_efficiency.png", curves, "training pairs",
-                "valid plans without fallback, validation split (%)", logx=True, ylim=(0, 102))
+                "valid plans without fallback, validation split (%)", logx=True, ylim=(0, 102),
+                dashed=("sequence",))
     return curves
 
 

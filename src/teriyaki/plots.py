@@ -66,30 +66,22 @@ def validity_curves(path: str | Path, curves: dict[str, list[dict]]) -> None:
 def line_plot(path: str | Path, xs: list, series: dict[str, list[float | None]], xlabel: str, ylabel: str,
               log: bool = False) -> None:
     """One line per series over shared x values (None: no point, e.g. a planner that timed out)."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for label, ys in series.items():
-        ax.plot(xs, [float("nan") if y is None else y for y in ys], "o-", label=label)
-    if log:
-        ax.set_yscale("log")
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    save(fig, path)
+    xy_plot(path, {label: (xs, ys) for label, ys in series.items()}, xlabel, ylabel, logy=log)
 
 
-def xy_plot(path: str | Path, curves: dict[str, tuple[list[float], list[float | None]]], xlabel: str, ylabel: str,
-            logx: bool = False, ylim: tuple[float, float] | None = None) -> None:
-    """One line per curve, each with its own x values (e.g. validity against training pairs per model)."""
+def xy_plot(path: str | Path, curves: dict[str, tuple[list, list[float | None]]], xlabel: str, ylabel: str,
+            logx: bool = False, logy: bool = False, ylim: tuple[float, float] | None = None,
+            dashed: tuple[str, ...] = ()) -> None:
+    """One line per curve, each with its own x values; curves whose label contains a `dashed` word are dashed."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for label, (xs, ys) in curves.items():
-        ax.plot(xs, [float("nan") if y is None else y for y in ys], "o-" if "relational" in label else "s--",
-                label=label)
+        style = "s--" if any(w in label for w in dashed) else "o-"
+        ax.plot(xs, [float("nan") if y is None else y for y in ys], style, label=label)
     if logx:
         ax.set_xscale("log", base=2)
+    if logy:
+        ax.set_yscale("log")
     if ylim:
         ax.set_ylim(*ylim)
     ax.set_xlabel(xlabel)

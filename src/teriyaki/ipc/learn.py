@@ -27,7 +27,7 @@ from ..model.data import Pair
 from ..model.relational.checkpoint import save_dk
 from ..model.relational.graph import Vocabulary
 from ..model.relational.network import RelationalConfig, RelationalNet
-from ..model.relational.train import batch_losses, samples_of
+from ..model.relational.train import samples_of, train_step
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step
 from ..pddl.validate import validate
@@ -131,14 +131,9 @@ def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: 
                 break
             for group in opt.param_groups:
                 group["lr"] = cfg.lr * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
-            policy, value, _, _ = batch_losses(net, [samples[j] for j in order[i:i + cfg.batch_size]])
-            loss = policy + cfg.value_weight * value
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
-            opt.step()
+            loss = train_step(net, opt, [samples[j] for j in order[i:i + cfg.batch_size]], cfg.value_weight)
             step += 1
-            ema = loss.item() if step == 1 else 0.98 * ema + 0.02 * loss.item()
+            ema = loss if step == 1 else 0.98 * ema + 0.02 * loss
             bar.update(1)
             bar.set_postfix(loss=f"{ema:.4f}", refresh=False)
         else:

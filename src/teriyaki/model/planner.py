@@ -19,7 +19,7 @@ from pathlib import Path
 
 import torch
 
-from ..pddl import GroundAction, Task
+from ..pddl import GroundAction, Task, TeriyakiError
 from .checkpoint import load_checkpoint
 from .encoding import StepEncoder
 from .gpt import GPT
@@ -49,12 +49,15 @@ class _Trie:
 
 
 class PlanStream:
-    """Iterator over the actions of one plan, produced as they are decoded; `cancel()` stops it."""
+    """Iterator over the actions of one plan, produced as they are decoded; `cancel()` stops it.
+    Subclasses (the relational planner's stream) override `_run` and `summary_type`."""
 
-    def __init__(self, planner: NeuralPlanner, task: Task, state: int | None) -> None:
+    summary_type: type[PlanSummary] = PlanSummary
+
+    def __init__(self, planner, task: Task, state: int | None) -> None:
         self.planner, self.task = planner, task
         self.state = task.init if state is None else state
-        self.summary = PlanSummary()
+        self.summary = self.summary_type()
         self.plan: list[GroundAction] = []
         self._cancelled = False
         self._iter = self._run()
@@ -74,6 +77,22 @@ class PlanStream:
         self.plan.append(a)
         self.state = self.task.apply(self.state, a)
         return a
+
+    def _fallback(self, t0: float, time_limit: float | None) -> Iterator[GroundAction]:
+        """Completes the plan from the current state with the symbolic fallback planner."""
+        from ..planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
+
+        try:
+            result = PLANNERS[self.planner.fallback](self.task, state=self.state, time_limit=time_limit)
+        except TeriyakiError as e:  # its timeout: the plan stops short of the goal, and the summary says why
+            self.summary.error = str(e)
+            return
+        for a in result.plan or []:
+            if self._cancelled:
+                return
+            self.summary.fallback_actions += 1
+            yield self._emit(a, t0)
+        self.summary.reached_goal = self.task.is_goal(self.state)
 
     def _run(self) -> Iterator[GroundAction]:
         p, task, s = self.planner, self.task, self.summary
@@ -103,15 +122,7 @@ class PlanStream:
                 visited.add(self.state)
             s.reached_goal = task.is_goal(self.state)
             if not s.reached_goal and s.valid and p.fallback is not None and not self._cancelled:
-                from ..planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
-
-                result = PLANNERS[p.fallback](task, state=self.state, time_limit=p.fallback_time_limit)
-                for a in result.plan or []:
-                    if self._cancelled:
-                        return
-                    s.fallback_actions += 1
-                    yield self._emit(a, t0)
-                s.reached_goal = task.is_goal(self.state)
+                yield from self._fallback(t0, p.fallback_time_limit)
         finally:
             s.total_s = time.perf_counter() - t0
 

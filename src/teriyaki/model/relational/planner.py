@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 from ...pddl import GroundAction, Task, TeriyakiError
-from ..planner import PlanSummary
+from ..planner import PlanStream, PlanSummary
 from .checkpoint import load_relational
 from .graph import TaskGraphs, collate
 from .network import RelationalNet
@@ -36,32 +36,11 @@ class RelationalSummary(PlanSummary):
         return self.reached_goal and self.search_actions == 0 and self.fallback_actions == 0
 
 
-class RelationalStream:
+class RelationalStream(PlanStream):
     """Iterator over the actions of one plan, produced as they are chosen; `cancel()` stops it."""
 
-    def __init__(self, planner: RelationalPlanner, task: Task, state: int | None) -> None:
-        self.planner, self.task = planner, task
-        self.state = task.init if state is None else state
-        self.summary = RelationalSummary()
-        self.plan: list[GroundAction] = []
-        self._cancelled = False
-        self._iter = self._run()
-
-    def cancel(self) -> None:
-        self._cancelled = True
-
-    def __iter__(self) -> Iterator[GroundAction]:
-        return self
-
-    def __next__(self) -> GroundAction:
-        return next(self._iter)
-
-    def _emit(self, a: GroundAction, t0: float) -> GroundAction:
-        if self.summary.first_action_s is None:
-            self.summary.first_action_s = time.perf_counter() - t0
-        self.plan.append(a)
-        self.state = self.task.apply(self.state, a)
-        return a
+    summary_type = RelationalSummary
+    summary: RelationalSummary
 
     def _run(self) -> Iterator[GroundAction]:
         p, task, s = self.planner, self.task, self.summary
@@ -102,22 +81,10 @@ class RelationalStream:
                     yield self._emit(a, t0)
             s.reached_goal = task.is_goal(self.state)
             if not s.reached_goal and p.fallback is not None and not self._cancelled:
-                from ...planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
-
                 limit = p.fallback_time_limit
                 if p.deadline is not None:
                     limit = max(0.1, min(limit or float("inf"), p.deadline - time.perf_counter()))
-                try:
-                    result = PLANNERS[p.fallback](task, state=self.state, time_limit=limit)
-                except TeriyakiError as e:  # the fallback's timeout: the plan stops short of the goal
-                    s.error = str(e)
-                    return
-                for a in result.plan or []:
-                    if self._cancelled:
-                        return
-                    s.fallback_actions += 1
-                    yield self._emit(a, t0)
-                s.reached_goal = task.is_goal(self.state)
+                yield from self._fallback(t0, limit)
         finally:
             s.total_s = time.perf_counter() - t0
 

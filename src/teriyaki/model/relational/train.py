@@ -96,6 +96,17 @@ def batch_losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor,
     return policy, value, correct, len(has)
 
 
+def train_step(net: RelationalNet, opt: torch.optim.Optimizer, batch: list[Sample], value_weight: float) -> float:
+    """One optimizer step on policy + value_weight * value loss; returns the loss."""
+    policy, value, _, _ = batch_losses(net, batch)
+    loss = policy + value_weight * value
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
+    opt.step()
+    return loss.item()
+
+
 def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[dict]:
     torch.set_num_threads(cfg.threads or os.cpu_count() or 1)
     torch.manual_seed(cfg.seed)
@@ -178,14 +189,9 @@ def _train_stage(net: RelationalNet, opt: torch.optim.Optimizer, samples: list[S
             lr = cfg.lr * min(1.0, (step + 1) / warmup) * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
             for group in opt.param_groups:
                 group["lr"] = lr
-            policy, value, _, _ = batch_losses(net, [samples[j] for j in order[i:i + cfg.batch_size]])
-            loss = policy + cfg.value_weight * value
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)
-            opt.step()
+            loss = train_step(net, opt, [samples[j] for j in order[i:i + cfg.batch_size]], cfg.value_weight)
             step += 1
-            ema = loss.item() if ema is None else 0.98 * ema + 0.02 * loss.item()
+            ema = loss if ema is None else 0.98 * ema + 0.02 * loss
             bar.update(1)
             bar.set_postfix(loss=f"{ema:.4f}", refresh=False)
     bar.close()
