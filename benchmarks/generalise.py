@@ -84,7 +84,11 @@ def run(planner: str, task: Task, model, timeout: float) -> dict:
 def summarise(outcomes: list[dict]) -> dict:
     n = max(1, len(outcomes))
     ok = [o for o in outcomes if o["valid"]]
-    med = lambda key: round(statistics.median(o[key] for o in ok), 4) if ok else None  # noqa: E731
+
+    def med(key: str) -> float | None:
+        values = [o[key] for o in ok if o.get(key) is not None]  # an empty plan has no first action
+        return round(statistics.median(values), 4) if values else None
+
     return {"problems": len(outcomes), "valid_pct": round(100 * len(ok) / n, 1),
             "no_fallback_pct": round(100 * sum(o.get("no_fallback", False) for o in outcomes) / n, 1),
             "greedy_pct": round(100 * sum(o.get("greedy", False) for o in outcomes) / n, 1),
