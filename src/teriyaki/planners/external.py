@@ -108,8 +108,9 @@ def fast_downward(task: Task, time_limit: float | None = None, optimal: bool = F
         try:
             proc = _run(cmd, work, time_limit)
         except subprocess.TimeoutExpired:
-            raise PlannerTimeout(f"Fast Downward timed out after {time_limit} s "
-                                 "(its translator grounds forall/when effects without static pruning)") from None
+            hint = (" (its translator grounds forall/when effects without static pruning)"
+                    if _has_conditional_effects(task) else "")
+            raise PlannerTimeout(f"Fast Downward timed out after {time_limit} s{hint}") from None
         plan_file = work / "sas_plan"
         if not plan_file.exists():
             tail = (proc.stdout + proc.stderr).strip().splitlines()[-3:]
