@@ -17,7 +17,7 @@ from teriyaki.ipc import plan_task as plan_task_module
 from teriyaki.ipc.plan_task import plan_task
 from teriyaki.model.relational import load_relational
 from teriyaki.pddl import Task, load_domain, load_problem
-from teriyaki.pddl.plan import read_plan
+from teriyaki.pddl.plan import Step, read_plan
 from teriyaki.pddl.validate import ValidationResult, validate
 
 IPC = Path(os.environ.get("TERIYAKI_IPC2023", Path(__file__).resolve().parents[2] / "shared" / "ipc2023-learning"))
@@ -101,3 +101,15 @@ def test_malformed_task_and_bad_dk_are_one_line_errors(ferry_dk: Path, tmp_path:
     r = cli("plan-task", str(ferry_dk), str(other), str(IPC / "blocksworld" / "testing" / "easy" / "p01.pddl"),
             str(tmp_path / "plan"))
     assert r.returncode == 2 and "trained on domain 'ferry'" in r.stderr
+
+
+def test_search_again_from_the_initial_state_finds_a_valid_plan(ferry_dk: Path) -> None:
+    from teriyaki.ipc.plan_task import _from_start
+    from teriyaki.model.relational import RelationalPlanner
+
+    domain = load_domain(FERRY / "domain.pddl")
+    task = Task(domain, load_problem(FERRY / "testing" / "easy" / "p01.pddl", domain))
+    net, _ = load_relational(ferry_dk)
+    for fallback in (None, "gbfs"):
+        plan, error = _from_start(RelationalPlanner(net), task, time.perf_counter() + 60, fallback)
+        assert error is None and validate(task, [Step(a.name, a.args) for a in plan]).valid
