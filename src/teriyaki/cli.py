@@ -449,6 +449,14 @@ def main(argv: list[str] | None = None) -> int:
     except TeriyakiError as e:
         print(f"teriyaki: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except MemoryError:
+        print("teriyaki: error: out of memory (the task is too large for the memory limit)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except RuntimeError as e:  # torch reports a failed CPU allocation as a RuntimeError
+        if "alloc" not in str(e):
+            raise
+        print("teriyaki: error: out of memory (the task is too large for the memory limit)", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("teriyaki: interrupted", file=sys.stderr)
         return 130

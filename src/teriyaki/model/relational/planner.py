@@ -134,10 +134,15 @@ class RelationalPlanner:
         return self.net.action_scores(b, h, ctx)
 
     @torch.no_grad()
-    def state_values(self, graphs: TaskGraphs, states: list[int]) -> list[float]:
-        b = collate([graphs.encode(s) for s in states])
-        h, ctx = self.net.embed(b)
-        return self.net.values(b, h, ctx).tolist()
+    def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64) -> list[float]:
+        """Values of many states, `chunk` graphs per forward pass (a childsnack state has thousands of
+        successors: one batch of all of them would take gigabytes)."""
+        out: list[float] = []
+        for i in range(0, len(states), chunk):
+            b = collate([graphs.encode(s) for s in states[i:i + chunk]])
+            h, ctx = self.net.embed(b)
+            out += self.net.values(b, h, ctx).tolist()
+        return out
 
     def value_search(self, task: Task, graphs: TaskGraphs, start: int,
                      summary: RelationalSummary) -> list[GroundAction] | None:
