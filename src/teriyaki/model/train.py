@@ -123,7 +123,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
             row.update(_evaluate(model, tok, tag, val_x, val_y, val_pairs[:cfg.eval_n]))
             save_checkpoint(snap, model, tok, {**meta, "train_pairs": n})
             rows.append(row)
-            _write_rows(out / "metrics.csv", rows)
+            write_metrics(out / "metrics.csv", rows)
             _plot(out, rows)
             print(f"[{n} pairs] " + ", ".join(f"{k}={v}" for k, v in row.items() if k != "train_pairs"),
                   file=sys.stderr)
@@ -200,9 +200,10 @@ def _read_rows(path: Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
-def _write_rows(path: Path, rows: list[dict]) -> None:
-    lines = [",".join(CSV_FIELDS)]
-    lines += [",".join("" if r.get(k) is None else str(r.get(k)) for k in CSV_FIELDS) for r in rows]
+def write_metrics(path: Path, rows: list[dict], fields: list[str] = CSV_FIELDS) -> None:
+    """metrics.csv of a training run (both model families), written atomically."""
+    lines = [",".join(fields)]
+    lines += [",".join("" if r.get(k) is None else str(r.get(k)) for k in fields) for r in rows]
     atomic_write_text(path, "\n".join(lines) + "\n")
 
 

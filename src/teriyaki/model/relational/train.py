@@ -20,11 +20,11 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from ...atomic import atomic_write_text
 from ...pddl import TeriyakiError
 from ...pddl.plan import Step
 from ...pddl.validate import validate
 from ..data import Pair, load_pairs
+from ..train import write_metrics
 from .checkpoint import load_relational, save_relational
 from .graph import ActionSet, Graph, TaskGraphs, Vocabulary, collate
 from .network import RelationalConfig, RelationalNet
@@ -145,7 +145,7 @@ def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[
                **_evaluate(net, val_samples, val_pairs)}
         save_relational(out / "snapshots" / f"n{n:05d}", net, {**meta, "train_pairs": n})
         rows.append(row)
-        _write_rows(out / "metrics.csv", rows)
+        write_metrics(out / "metrics.csv", rows, CSV_FIELDS)
         print(f"[{n} pairs] " + ", ".join(f"{k}={v}" for k, v in row.items() if k != "train_pairs"), file=sys.stderr)
     save_relational(out, net, {**meta, "train_pairs": schedule[-1],
                                "train_seconds": round(time.perf_counter() - t0, 1)})
@@ -221,9 +221,3 @@ def _evaluate(net: RelationalNet, val_samples: list[Sample], pairs: list[Pair]) 
         out[f"{label}_mean_steps"] = round(statistics.mean(lengths), 3) if lengths else None
     out["teacher_mean_steps"] = round(teacher, 3) if teacher is not None else None
     return out
-
-
-def _write_rows(path: Path, rows: list[dict]) -> None:
-    lines = [",".join(CSV_FIELDS)]
-    lines += [",".join("" if r.get(k) is None else str(r.get(k)) for k in CSV_FIELDS) for r in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
