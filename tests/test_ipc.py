@@ -52,7 +52,8 @@ def test_learn_then_plan_task_writes_a_valid_plan(ferry_dk: Path, tmp_path: Path
     assert plan.exists() and plan.read_text().startswith("0.00100: (")
     domain = load_domain(FERRY / "domain.pddl")
     assert validate(Task(domain, load_problem(task_file, domain)), read_plan(plan)).valid
-    assert json.loads(r.stdout.strip().splitlines()[-1])["solved"]
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["solved"] and summary["steps"] == len(read_plan(plan)) and summary["removed"] >= 0
 
 
 def test_a_plan_the_validator_rejects_is_never_written(ferry_dk: Path, tmp_path: Path,
@@ -110,6 +111,35 @@ def test_search_again_from_the_initial_state_finds_a_valid_plan(ferry_dk: Path) 
     domain = load_domain(FERRY / "domain.pddl")
     task = Task(domain, load_problem(FERRY / "testing" / "easy" / "p01.pddl", domain))
     net, _ = load_relational(ferry_dk)
-    for fallback in (None, "gbfs"):
+    for fallback in (None, "gbfs", "ff"):
         plan, error = _from_start(RelationalPlanner(net), task, time.perf_counter() + 60, fallback)
         assert error is None and validate(task, [Step(a.name, a.args) for a in plan]).valid
+
+
+def test_the_improvement_phase_writes_plan_2_only_when_shorter_and_valid(ferry_dk: Path, tmp_path: Path) -> None:
+    task_file = FERRY / "testing" / "easy" / "p11.pddl"
+    domain = load_domain(FERRY / "domain.pddl")
+    task = Task(domain, load_problem(task_file, domain))
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "plan", time_limit=60, improve_time=0.5)
+    first = read_plan(tmp_path / "plan.1")
+    assert r.solved and validate(task, first).valid and r.first_steps == len(first)
+    second = tmp_path / "plan.2"
+    if second.exists():
+        assert validate(task, read_plan(second)).valid and len(read_plan(second)) < len(first)
+        assert r.plan_file == second and r.steps == len(read_plan(second))
+    else:
+        assert r.plan_file == tmp_path / "plan.1" and r.steps == len(first)
+    r0 = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "none", time_limit=60, improve_time=0)
+    assert r0.solved and not (tmp_path / "none.2").exists()
+
+
+def test_an_invalid_improved_plan_is_dropped(monkeypatch: pytest.MonkeyPatch) -> None:
+    if not FERRY.is_dir():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    from teriyaki.planners import SearchResult
+
+    domain = load_domain(FERRY / "domain.pddl")
+    task = Task(domain, load_problem(FERRY / "testing" / "easy" / "p01.pddl", domain))
+    one = task.applicable_actions(task.init)[:1]  # a one-action "plan" that does not reach the goal
+    monkeypatch.setitem(plan_task_module.PLANNERS, "ff", lambda task, time_limit=None: SearchResult(one))
+    assert plan_task_module._improve(task, "ff", time.perf_counter() + 5) is None

@@ -183,7 +183,7 @@ def _cmd_plan_task(args: argparse.Namespace) -> int:
     from .ipc.plan_task import plan_task
 
     r = plan_task(args.dk, args.domain, args.task, args.plan, time_limit=args.time_limit,
-                  fallback=None if args.no_fallback else "gbfs")
+                  fallback=None if args.no_fallback else "ff", improve_time=args.improve_time)
     print(json.dumps({**r.__dict__, "plan_file": str(r.plan_file) if r.plan_file else None}))
     if not r.solved:
         print(f"teriyaki: no plan written: {r.stop_reason}{': ' + r.error if r.error else ''}", file=sys.stderr)
@@ -276,8 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("solve", help="solve a problem with a symbolic planner; the IPC plan goes to stdout")
     s.add_argument("domain", help="domain file or built-in name")
     s.add_argument("problem")
-    s.add_argument("--planner", choices=["bfs", "gbfs", "fd", "fd-opt", "external"], default="bfs",
-                   help="bfs: optimal; gbfs: fast satisficing; fd: Fast Downward; external: --planner-cmd")
+    s.add_argument("--planner", choices=["bfs", "gbfs", "ff", "fd", "fd-opt", "external"], default="bfs",
+                   help="bfs: optimal; gbfs: fast satisficing (goal count); ff: lazy greedy search with the FF "
+                   "heuristic and preferred operators; fd: Fast Downward; external: --planner-cmd")
     s.add_argument("--planner-cmd", help="external planner command template, e.g. 'probe -d {domain} -i {problem} "
                    "-o {plan}' (without {plan} the plan is read from its stdout)")
     s.add_argument("--timeout", type=float, default=None, help="seconds")
@@ -290,7 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "blocksworld) or a domain file with --generator or --problems")
     b.add_argument("--n", type=int, required=True, help="pairs in total (train + validation + test)")
     b.add_argument("--seed", type=int, default=1)
-    b.add_argument("--planner", choices=["bfs", "gbfs", "fd", "fd-opt"], default="bfs",
+    b.add_argument("--planner", choices=["bfs", "gbfs", "ff", "fd", "fd-opt"], default="bfs",
                    help="teacher (bfs, fd-opt: optimal)")
     b.add_argument("--out", required=True)
     b.add_argument("--exclude", action="append", default=[], metavar="DIR",
@@ -338,7 +339,7 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain)")
     pl.add_argument("--no-mask", action="store_true", help="free generation, as in the paper")
     pl.add_argument("--no-fallback", action="store_true", help="no symbolic completion if the model fails")
-    pl.add_argument("--fallback", choices=["auto", "bfs", "gbfs"], default="auto",
+    pl.add_argument("--fallback", choices=["auto", "bfs", "gbfs", "ff"], default="auto",
                     help="symbolic completion planner (auto: bfs for sequence models, gbfs for relational ones)")
     pl.add_argument("--max-steps", type=int, help="model steps before giving up (default 64 for sequence models, "
                     "5 x objects + 20 for relational ones)")
@@ -352,10 +353,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--problems", help="a folder of problem files")
     e.add_argument("--data", help="a data set folder: evaluate one split, teacher plans as the reference")
     e.add_argument("--split", default="test", help="with --data (default: test)")
-    e.add_argument("--fallback", choices=["auto", "bfs", "gbfs"], default="auto",
+    e.add_argument("--fallback", choices=["auto", "bfs", "gbfs", "ff"], default="auto",
                    help="the model's symbolic fallback (auto: bfs for sequence models, gbfs for relational ones)")
     e.add_argument("--timeout", type=float, default=60.0, help="seconds per problem for symbolic planners")
-    e.add_argument("--planner", choices=["model", "bfs", "gbfs", "fd", "fd-opt"], default="model")
+    e.add_argument("--planner", choices=["model", "bfs", "gbfs", "ff", "fd", "fd-opt"], default="model")
     e.add_argument("--model")
     e.add_argument("--out", help="write summary.json, outcomes.jsonl and table.md here")
     e.add_argument("--limit", type=int)
@@ -370,12 +371,12 @@ def build_parser() -> argparse.ArgumentParser:
     sm.add_argument("--domain", required=True, help="built-in family or a domain file with --generator")
     _add_source_arguments(sm)
     sm.add_argument("--episodes", type=int, default=100)
-    sm.add_argument("--planner", nargs="+", choices=["model", "bfs", "gbfs", "fd", "fd-opt"], default=["model"],
+    sm.add_argument("--planner", nargs="+", choices=["model", "bfs", "gbfs", "ff", "fd", "fd-opt"], default=["model"],
                     help="one or more planners, each run on the same episodes")
     sm.add_argument("--mode", choices=["spem", "sense-plan-act", "naive"],
                     help="default: spem for the model, sense-plan-act for symbolic planners")
     sm.add_argument("--model", help="model folder (default: the shipped model)")
-    sm.add_argument("--fallback", choices=["auto", "bfs", "gbfs"], default="auto",
+    sm.add_argument("--fallback", choices=["auto", "bfs", "gbfs", "ff"], default="auto",
                     help="the model's symbolic fallback (auto: bfs for sequence models, gbfs for relational ones)")
     sm.add_argument("--disturbance-rate", type=float, default=0.0, help="human disturbances per second")
     sm.add_argument("--goal-change-rate", type=float, default=0.0, help="goal changes per second")
@@ -409,7 +410,7 @@ def build_parser() -> argparse.ArgumentParser:
     lr.add_argument("domain")
     lr.add_argument("tasks", nargs="+", metavar="TASK")
     lr.add_argument("--teacher-time", type=float, default=20.0, help="seconds per task for each teacher planner "
-                    "(gbfs, and Fast Downward lama-first when installed)")
+                    "(ff, and Fast Downward lama-first when installed)")
     lr.add_argument("--time-budget", type=float, default=3600.0, help="seconds for the whole run")
     lr.add_argument("--epochs", type=int, default=40)
     lr.add_argument("--hidden", type=int, default=64)
@@ -427,6 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("plan", help="plan file prefix: the plan goes to PLAN.1")
     pt.add_argument("--time-limit", type=float, default=1800.0, help="seconds (default 1800, the competition's)")
     pt.add_argument("--no-fallback", action="store_true", help="the learned policy and its search only")
+    pt.add_argument("--improve-time", type=float, default=0.1, help="share of the time limit for a second plan "
+                    "by ff from the initial state, written to PLAN.2 if shorter (default 0.1; 0: none)")
     pt.set_defaults(func=_cmd_plan_task)
 
     g = sub.add_parser("generate", help="write random problems of a domain family (built-in or a plug-in)")

@@ -1,7 +1,8 @@
 """`teriyaki learn DK DOMAIN TASK...`: the IPC 2023 learning track's learner entry point.
 
-The training tasks are solved by the pipeline's planners (the teacher: the shorter valid plan of gbfs
-and, when installed, Fast Downward lama-first, each under a time limit), the relational model is
+The training tasks are solved by the pipeline's planners (the teacher: the shorter valid plan of `ff`
+-- lazy greedy search with the FF heuristic -- and, when installed, Fast Downward lama-first, each under
+a time limit, with redundant actions removed), the relational model is
 trained on their (state, action) pairs, and the domain knowledge DK (one safetensors file holding
 the weights and, in its metadata, the model's config) is rewritten atomically after every epoch.
 SIGTERM or Ctrl-C ends training after the current step, and the DK then on disk is the latest
@@ -17,6 +18,7 @@ import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import TimeoutError as TeacherTimeout
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,6 +35,7 @@ from ..pddl.plan import Step
 from ..pddl.validate import validate
 from ..planners import PLANNERS, NoPlan, PlannerTimeout
 from ..planners.external import fast_downward_driver
+from ..planners.postprocess import eliminate_redundant
 
 
 @dataclass
@@ -51,6 +54,8 @@ class LearnConfig:
     workers: int = os.cpu_count() or 1
     seed: int = 0
     threads: int | None = None
+    max_actions: int | None = 256  # applicable actions scored per training state (sampled softmax)
+    teacher_share: float = 0.5  # of the time budget at most; the tasks not solved by then are left out
 
 
 def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, list[tuple[str, tuple]] | None, str]:
@@ -58,12 +63,14 @@ def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, 
     domain = load_domain(domain_file)
     task = Task(domain, load_problem(task_file, domain))
     best, used = None, ""
-    teachers = ["gbfs"] + (["fd"] if fast_downward_driver() is not None else [])
+    teachers = ["ff"] + (["fd"] if fast_downward_driver() is not None else [])
     for name in teachers:
         try:
             plan = PLANNERS[name](task, time_limit=teacher_time).plan
         except (PlannerTimeout, NoPlan, TeriyakiError):
             continue
+        if plan is not None:
+            plan = eliminate_redundant(task, plan, time_limit=teacher_time)
         if plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid:
             if best is None or len(plan) < len(best):
                 best, used = plan, name
@@ -77,12 +84,12 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
     domain = load_domain(cfg.domain)
     tasks = {str(f): Task(domain, load_problem(f, domain)) for f in cfg.tasks}  # bad input fails here, first
     with _StopFlag() as stop:  # from here on SIGTERM / Ctrl-C end the run with a readable DK
-        pairs, teachers = _teach(cfg, tasks, stop, progress)
+        pairs, teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
         if not pairs and not stop.set:
             raise TeriyakiError(f"{cfg.domain}: no training task was solved by the teacher within "
                                 f"{cfg.teacher_time} s")
         net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
-        samples = samples_of(pairs, net.vocab)
+        samples = samples_of(pairs, net.vocab, cfg.max_actions, cfg.seed)
         meta = {"tag": domain.name.upper(), "domain_name": domain.name, "train_tasks": len(cfg.tasks),
                 "solved_tasks": len(pairs), "teachers": teachers, "samples": len(samples), "seed": cfg.seed,
                 "teacher_seconds": round(time.perf_counter() - t0, 1)}
@@ -91,16 +98,21 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
             "seconds": round(time.perf_counter() - t0, 1)}
 
 
-def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: bool) -> tuple[list[Pair], dict]:
+def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: bool,
+           deadline: float) -> tuple[list[Pair], dict]:
+    """Teacher plans for the tasks, in order, until `deadline` (floortile's teachers alone would otherwise
+    spend the whole budget and leave an untrained DK)."""
     pairs, teachers = [], {}
     with ProcessPoolExecutor(max_workers=max(1, cfg.workers)) as pool:
         jobs = [pool.submit(_solve, str(cfg.domain), f, cfg.teacher_time) for f in tasks]
         for job in tqdm(jobs, desc="teacher", disable=not progress, file=sys.stderr):
-            if stop.set:
-                for j in jobs:
-                    j.cancel()
+            try:
+                if stop.set:
+                    raise TeacherTimeout
+                f, plan, used = job.result(timeout=max(0.0, deadline - time.perf_counter()))
+            except TeacherTimeout:
+                pool.shutdown(wait=True, cancel_futures=True)
                 break
-            f, plan, used = job.result()
             if plan is not None:
                 task = tasks[f]
                 pairs.append(Pair(Path(f).stem, task, [task.find_action(n, a) for n, a in plan]))

@@ -1,10 +1,12 @@
 """`teriyaki plan-task DK DOMAIN TASK PLAN`: the IPC 2023 learning track's planner entry point.
 
 Loads the domain knowledge written by `teriyaki learn`, plans TASK with the relational planner
-(greedy policy, then value-guided search, then the gbfs fallback; if all that fails, the search and
-the fallback again from the initial state) within `--time-limit` seconds, and
-writes `PLAN.1` in IPC format only if the validator accepts the plan: a competition zeroes a whole
-domain for one invalid plan, so an unvalidated plan is never written.
+(greedy policy, then a short value-guided search, then the `ff` fallback -- lazy greedy search with the
+FF heuristic -- from where the policy stopped; if all that fails, the value search and `ff` again from
+the initial state) within `--time-limit` seconds, removes redundant actions, and writes `PLAN.1` in IPC
+format only if the validator accepts the plan: a competition zeroes a whole domain for one invalid
+plan, so an unvalidated plan is never written. With time left (`--improve-time`, a share of the limit)
+`ff` plans from the initial state too, and a shorter valid plan goes to `PLAN.2`.
 """
 
 from __future__ import annotations
@@ -19,22 +21,29 @@ from ..pddl import GroundAction, Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
 from ..planners import PLANNERS
+from ..planners.postprocess import eliminate_redundant
 
 
 @dataclass
 class TaskResult:
     solved: bool
-    plan_file: Path | None
-    steps: int | None
+    plan_file: Path | None  # the best plan written (PLAN.1, or PLAN.2 when the improvement phase won)
+    steps: int | None  # of that plan
     seconds: float
     first_action_s: float | None
-    greedy: bool  # the policy alone, no search, no fallback
+    greedy: bool  # the first plan came from the policy alone, no search, no fallback
     stop_reason: str
     error: str | None = None
+    removed: int = 0  # redundant actions dropped from the first plan before writing it
+    first_plan_s: float | None = None  # when PLAN.1 was written
+    first_steps: int | None = None  # of PLAN.1
 
 
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
-              time_limit: float = 1800.0, fallback: str | None = "gbfs") -> TaskResult:
+              time_limit: float = 1800.0, fallback: str | None = "ff", improve_time: float = 0.1) -> TaskResult:
+    """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit at most, runs `fallback`
+    from the initial state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2,
+    ... and the last one counts for quality; the first one for the agile score)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_relational(dk)
@@ -42,8 +51,11 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     net.vocab.check_domain(domain, str(dk))
     task = Task(domain, load_problem(task_file, domain))
     remaining = max(0.1, deadline - time.perf_counter())
-    planner = RelationalPlanner(net, fallback=fallback, search_expansions=10**9, search_time_limit=remaining / 2,
-                                fallback_time_limit=remaining, deadline=deadline)
+    # The value search is weaker than ff on most of these domains, so it gets a small share; ff from the
+    # policy's end state gets half of what is left and the restart from the initial state the rest.
+    planner = RelationalPlanner(net, fallback=fallback, search_expansions=10**9,
+                                search_time_limit=min(remaining / 10, 60.0), fallback_time_limit=remaining / 2,
+                                deadline=deadline)
     stream = planner.plan(task)
     plan = list(stream)
     s = stream.summary
@@ -54,20 +66,48 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
         # again from the initial state.
         plan, error = _from_start(planner, task, deadline, fallback)
         stop_reason = "restarted from the initial state"
-    seconds = time.perf_counter() - t0
     verdict = validate(task, [Step(a.name, a.args) for a in plan])
     if not verdict.valid:
-        return TaskResult(False, None, None, seconds, s.first_action_s, False, stop_reason,
+        return TaskResult(False, None, None, time.perf_counter() - t0, s.first_action_s, False, stop_reason,
                           error or str(verdict.failure))
+    first, removed = _shortened(task, plan, deadline)
     out = Path(f"{plan_file}.1")
-    write_plan(out, plan)
-    return TaskResult(True, out, len(plan), seconds, s.first_action_s, s.greedy, stop_reason)
+    write_plan(out, first)
+    result = TaskResult(True, out, len(first), 0.0, s.first_action_s, s.greedy, stop_reason, removed=removed,
+                        first_plan_s=time.perf_counter() - t0, first_steps=len(first))
+    better = _improve(task, fallback, min(deadline, time.perf_counter() + improve_time * time_limit))
+    if better is not None and len(better) < len(first):
+        result.plan_file, result.steps = Path(f"{plan_file}.2"), len(better)
+        write_plan(result.plan_file, better)
+    result.seconds = time.perf_counter() - t0
+    return result
+
+
+def _shortened(task: Task, plan: list[GroundAction], deadline: float) -> tuple[list[GroundAction], int]:
+    """`plan` without its redundant actions, and how many went (the result is validated all the same)."""
+    shorter = eliminate_redundant(task, plan, time_limit=max(0.1, deadline - time.perf_counter()))
+    if validate(task, [Step(a.name, a.args) for a in shorter]).valid:
+        return shorter, len(plan) - len(shorter)
+    return plan, 0
+
+
+def _improve(task: Task, planner: str | None, until: float) -> list[GroundAction] | None:
+    """Another plan from the initial state by `planner` before `until`, validated and shortened; or None."""
+    if planner is None or until - time.perf_counter() < 0.5:
+        return None
+    try:
+        plan = PLANNERS[planner](task, time_limit=until - time.perf_counter()).plan
+    except TeriyakiError:
+        return None
+    if plan is None or not validate(task, [Step(a.name, a.args) for a in plan]).valid:
+        return None
+    return _shortened(task, plan, until + 1.0)[0]
 
 
 def _from_start(planner: RelationalPlanner, task: Task, deadline: float,
                 fallback: str | None) -> tuple[list[GroundAction], str | None]:
-    """Value-guided search from the initial state for half the time left, then the fallback planner."""
-    planner.search_time_limit = max(0.1, (deadline - time.perf_counter()) / 2)
+    """Value-guided search from the initial state for a third of the time left, then the fallback planner."""
+    planner.search_time_limit = max(0.1, (deadline - time.perf_counter()) / 3)
     found = planner.value_search(task, planner.graphs(task), task.init, RelationalSummary())
     if found is not None or fallback is None:
         return found or [], None if found is not None else "value search from the start failed"

@@ -12,6 +12,7 @@ from ..pddl import Task
 from .base import Deadline, NoPlan, PlannerTimeout, SearchResult
 from .bfs import bfs
 from .gbfs import gbfs
+from .lazy import lazy_ff
 
 
 def _fd(task: Task, state: int | None = None, time_limit: float | None = None, optimal: bool = False) -> SearchResult:
@@ -26,6 +27,7 @@ def _fd_opt(task: Task, state: int | None = None, time_limit: float | None = Non
     return _fd(task, state, time_limit, optimal=True)
 
 
-PLANNERS: dict[str, Callable[..., SearchResult]] = {"bfs": bfs, "gbfs": gbfs, "fd": _fd, "fd-opt": _fd_opt}
+PLANNERS: dict[str, Callable[..., SearchResult]] = {"bfs": bfs, "gbfs": gbfs, "ff": lazy_ff, "fd": _fd,
+                                                   "fd-opt": _fd_opt}
 
-__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerTimeout", "SearchResult", "bfs", "gbfs"]
+__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerTimeout", "SearchResult", "bfs", "gbfs", "lazy_ff"]

@@ -60,13 +60,19 @@ class Sample:
     distance: int  # teacher's remaining plan length
 
 
-def samples_of(pairs: list[Pair], vocab: Vocabulary) -> list[Sample]:
-    out = []
+def samples_of(pairs: list[Pair], vocab: Vocabulary, max_actions: int | None = None, seed: int = 0) -> list[Sample]:
+    """One sample per plan step (and one at the goal). With `max_actions`, a state with more applicable
+    actions keeps the teacher's and a random subset of the others (a sampled softmax): childsnack states
+    have thousands, and scoring them all made one training step take seconds."""
+    out, rng = [], random.Random(seed)
     for p in pairs:
         task, graphs = p.task, TaskGraphs(vocab, p.task)
         s = task.init
         for i, a in enumerate(p.plan):
             options = task.applicable_actions(s)
+            if max_actions is not None and len(options) > max_actions:
+                others = [o for o in options if o is not a]
+                options = sorted([a, *rng.sample(others, max_actions - 1)], key=lambda o: o.id)
             out.append(Sample(graphs.encode(s), graphs.actions(options), options.index(a), len(p.plan) - i))
             s = task.apply(s, a)
         out.append(Sample(graphs.encode(s), graphs.actions([]), -1, 0))
