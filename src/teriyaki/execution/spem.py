@@ -8,6 +8,13 @@ producer, clears the buffer and replans from the observed state towards the curr
 sense-plan-act: the whole plan is computed before the first action; on any mismatch, stop and replan.
 naive: plan, execute only the first action, restart (the paper notes this can loop).
 
+Faults (faults.py) are handled by rule, and each one is counted in the episode record: an action that
+fails or times out, or a planner that raises or delivers nothing for `planner_timeout` real seconds,
+ends the current plan and the monitor replans from a fresh observation (after `max_planner_faults`
+planner faults in a row it stops: "planner-failed"); an observation is used only if it is fresh (sensed
+at the executor's current clock time) and, for a sensor that stamps its readings (`observe_stamped`),
+two consecutive readings agree; after `SENSE_TRIES` bad readings in a row it stops: "sensor-unreliable".
+
 Timing: planning runs for real; execution advances the executor's simulated clock. An action produced
 r seconds after a (re)plan started at clock time T is available at T + r, so waiting and idle times mix
 real planner time with simulated execution time exactly as a robot would see them.
@@ -20,10 +27,17 @@ import time
 from dataclasses import dataclass, field
 
 from ..pddl import Task
+from .faults import ActionFailed, ActionTimeout
 from .producer import DONE, Produced, Producer, make_stream
 from .simulated import Executor
 
 MODES = ("spem", "sense-plan-act", "naive")
+SENSE_TRIES = 10  # bad readings in a row before the monitor gives up on the sensor
+SENSE_RETRY_S = 0.1  # executor-clock seconds between two tries
+
+
+class SensorUnreliable(Exception):
+    pass
 
 
 @dataclass
@@ -37,19 +51,29 @@ class Episode:
     disturbances: int = 0
     goal_changes: int = 0
     duration: float = 0.0  # executor clock at the end
-    failure: str | None = None  # loop | action-limit | no-plan
+    failure: str | None = None  # loop | action-limit | no-plan | planner-failed | sensor-unreliable | too-many-faults
+    faults: dict[str, int] = field(default_factory=dict)  # faults seen and handled, by kind
+
+    def fault(self, kind: str) -> None:
+        self.faults[kind] = self.faults.get(kind, 0) + 1
 
 
 def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max_actions: int = 200,
-                max_replans: int = 100, cold: bool = False) -> Episode:
+                max_replans: int = 100, cold: bool = False, planner_timeout: float = 60.0,
+                max_planner_faults: int = 5, max_faults: int = 100) -> Episode:
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; choose one of {MODES}")
     ep = Episode()
     seen: set[tuple] = set()
+    planner_faults = 0  # in a row
     while True:
         goal = executor.goal()
         current = task.with_goal(goal)
-        state = executor.observe()
+        try:
+            state = sense(executor, ep)
+        except SensorUnreliable:
+            ep.failure = "sensor-unreliable"
+            break
         if current.is_goal(state):
             ep.success = True
             break
@@ -64,11 +88,23 @@ def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max
                 ep.failure = "loop"
                 break
             seen.add((state, goal))
+        if sum(ep.faults.values()) >= max_faults:
+            ep.failure = "too-many-faults"
+            break
         if ep.waits:
             ep.replans += 1
-        finished = _execute_plan(current, executor, planner, mode, ep, goal, max_actions, cold)
+        try:
+            finished = _execute_plan(current, executor, planner, mode, ep, goal, max_actions, cold, state,
+                                     planner_timeout)
+        except SensorUnreliable:
+            ep.failure = "sensor-unreliable"
+            break
         if finished == "no-plan":
             ep.failure = "no-plan"
+            break
+        planner_faults = planner_faults + 1 if finished in ("planner-error", "planner-timeout") else 0
+        if planner_faults >= max_planner_faults:
+            ep.failure = "planner-failed"
             break
     ep.inapplicable_dispatched = getattr(executor, "inapplicable_dispatched", 0)
     ep.disturbances = _disturbances(executor)
@@ -77,30 +113,61 @@ def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max
     return ep
 
 
+def sense(executor: Executor, ep: Episode) -> int:
+    """The latest observation the monitor may trust: fresh and, for a stamping sensor, confirmed by a
+    second reading. Raises SensorUnreliable after SENSE_TRIES bad readings in a row."""
+    stamped = getattr(executor, "observe_stamped", None)
+    if stamped is None:  # an exact sensor (the simulators)
+        return executor.observe()
+    for _ in range(SENSE_TRIES):
+        (s1, t1), (s2, t2) = stamped(), stamped()
+        if t1 < executor.now or t2 < executor.now:
+            ep.fault("stale")
+        elif s1 != s2:
+            ep.fault("sensor-disagree")
+        else:
+            return s1
+        executor.wait(SENSE_RETRY_S)
+    raise SensorUnreliable
+
+
 def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episode, goal, max_actions: int,
-                  cold: bool) -> str:
+                  cold: bool, state: int, planner_timeout: float) -> str:
     """Run one (re)plan until it is used up or invalidated. Returns why it ended."""
     buffer: queue.Queue = queue.Queue()
     t_real, t_clock = time.perf_counter(), executor.now
-    stream = make_stream(planner, task, executor.observe(), cold)
-    if mode == "sense-plan-act":
-        items = []  # the whole plan first: consume the stream synchronously
-        for a in stream:
-            items.append(a)
-        done_at = time.perf_counter()
-        for a in items:
-            buffer.put(Produced(a, done_at))
-        buffer.put(DONE)
-        producer = None
-    else:
-        producer = Producer(stream, buffer)
+    try:
+        stream = make_stream(planner, task, state, cold)
+    except Exception:  # noqa: BLE001 -- a planner that cannot even start is a planner fault
+        ep.fault("planner-error")
+        return "planner-error"
+    producer = Producer(stream, buffer)
     first = True
     try:
+        if mode == "sense-plan-act":  # the whole plan first, then execute it
+            items = []
+            while (item := _next(buffer, planner_timeout)) is not DONE:
+                if item is None:
+                    ep.fault("planner-timeout")
+                    return "planner-timeout"
+                items.append(item)
+            if producer.error is not None:
+                ep.fault("planner-error")
+                return "planner-error"
+            done_at = time.perf_counter()
+            buffer = queue.Queue()
+            for item in items:
+                buffer.put(Produced(item.action, done_at))
+            buffer.put(DONE)
         while True:
-            item = buffer.get()
+            item = _next(buffer, planner_timeout)
+            if item is None:
+                ep.fault("planner-timeout")
+                return "planner-timeout"
             if item is DONE:
-                if producer is not None and producer.error is not None:
-                    raise producer.error
+                if producer.error is not None:
+                    ep.fault("planner-error")
+                    return "planner-error"
                 if first:
                     ep.waits.append(time.perf_counter() - t_real)
                     executor.wait(time.perf_counter() - t_real)
@@ -114,21 +181,34 @@ def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episod
             if first:
                 ep.waits.append(item.at - t_real)
                 first = False
-            # --- the monitor's two checks, on the latest observation
+            # --- the monitor's two checks, on the latest trusted observation
             if executor.goal() != goal:
                 return "goal-changed"
-            if not task.is_applicable(executor.observe(), item.action):
+            if not task.is_applicable(sense(executor, ep), item.action):
                 return "precondition-failed"
-            executor.dispatch(item.action)
             ep.actions += 1
+            try:
+                executor.dispatch(item.action)
+            except ActionFailed:
+                ep.fault("action-failed")
+                return "action-failed"
+            except ActionTimeout:  # the outcome is unknown: observe and replan
+                ep.fault("action-timeout")
+                return "action-timeout"
             if mode == "naive":
                 return "restart"
             if ep.actions >= max_actions:
                 return "action-limit"
     finally:
-        if producer is not None:
-            producer.cancel()
+        producer.cancel()
 
+
+def _next(buffer: queue.Queue, timeout: float):
+    """The next buffered item, or None if the planner delivered nothing for `timeout` real seconds."""
+    try:
+        return buffer.get(timeout=timeout)
+    except queue.Empty:
+        return None
 
 
 def _disturbances(executor: Executor) -> int:

@@ -5,9 +5,9 @@ This package is the ground floor: it imports nothing else of teriyaki.
 
 from .errors import PDDLError, PlanError, TeriyakiError
 from .syntax import DomainModel, ProblemModel, load_domain, load_domain_text, load_problem, load_problem_text
-from .task import GroundAction, State, Task
+from .task import GroundAction, State, Task, atom_ids
 
 __all__ = [
     "DomainModel", "GroundAction", "PDDLError", "PlanError", "ProblemModel", "State", "Task", "TeriyakiError",
-    "load_domain", "load_domain_text", "load_problem", "load_problem_text",
+    "atom_ids", "load_domain", "load_domain_text", "load_problem", "load_problem_text",
 ]

@@ -386,6 +386,16 @@ def _action_id(a: GroundAction) -> int:
     return a.id
 
 
+def atom_ids(mask: int) -> list[int]:
+    """The atom indices set in a state or mask, ascending (one pass per set bit, not per atom)."""
+    out = []
+    while mask:
+        low = mask & -mask
+        out.append(low.bit_length() - 1)
+        mask ^= low
+    return out
+
+
 def _bits(mask: int) -> list[int]:
     out = []
     while mask:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..pddl import Task
+from ..pddl import Task, atom_ids
 
 INF = float("inf")
 
@@ -28,13 +28,13 @@ class FF:
         self.n = n = len(task.atoms)
         pre_lists, adds, owner = [], [], []
         for a in task.actions:
-            base = _bits(a.pre.pos)
+            base = atom_ids(a.pre.pos)
             pre_lists.append(base)
-            adds.append(_bits(a.add))
+            adds.append(atom_ids(a.add))
             owner.append(a.id)
             for ce in a.cond_effects:
-                pre_lists.append(sorted(set(base) | set(_bits(ce.cond.pos))))
-                adds.append(_bits(ce.add))
+                pre_lists.append(sorted(set(base) | set(atom_ids(ce.cond.pos))))
+                adds.append(atom_ids(ce.add))
                 owner.append(a.id)
         # Every operator also needs the always-true atom n, so no precondition list is empty (reduceat).
         self.pre_atoms = np.array([i for p in pre_lists for i in (*p, n)], dtype=np.int32)
@@ -50,7 +50,7 @@ class FF:
         self.achieved_list = self.achieved.tolist()
         self.group_sizes = np.diff(np.r_[starts, len(edges)])
         self.edge_index = np.arange(len(edges))
-        self.goal = _bits(task.goal.pos)
+        self.goal = atom_ids(task.goal.pos)
         self.goal_neg = task.goal.neg
         self.nbytes = (n + 7) // 8
 
@@ -100,11 +100,3 @@ class FF:
         # A negative goal atom that holds needs at least one more action; the relaxation cannot see which.
         return float(len(marked) + bool(state & self.goal_neg)), helpful
 
-
-def _bits(mask: int) -> list[int]:
-    out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
-    return out

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import torch
 
-from ...pddl import DomainModel, GroundAction, Task, TeriyakiError
+from ...pddl import DomainModel, GroundAction, Task, TeriyakiError, atom_ids
 
 COLOURS = ("state", "achieved", "unachieved", "violated")
 STATE, ACHIEVED, UNACHIEVED, VIOLATED = range(4)
@@ -103,8 +103,8 @@ class TaskGraphs:
         except KeyError as e:
             raise TeriyakiError(f"{task.problem.file}: object type {e.args[0]} unknown to the model") from None
         self._atom_args: dict[int, tuple[str, tuple[int, ...]]] = {}
-        self.goal_pos = {i: self._atom(i) for i in _bits(task.goal.pos)}
-        self.goal_neg = set(_bits(task.goal.neg))
+        self.goal_pos = {i: self._atom(i) for i in atom_ids(task.goal.pos)}
+        self.goal_neg = set(atom_ids(task.goal.neg))
         static = [(f[0], tuple(self.obj_index[a] for a in f[1:])) for f in sorted(task.static_facts)
                   if all(a in self.obj_index for a in f[1:])]
         self.static = [(vocab.code_index[(p, STATE)], args) for p, args in static]
@@ -129,7 +129,7 @@ class TaskGraphs:
         code = self.vocab.code_index
         atoms: list[tuple[int, tuple[int, ...]]] = list(self.static)
         true_closure: dict[str, list[tuple[int, ...]]] = {p: [] for p in self.fluent_closures}
-        for i in _bits(state):
+        for i in atom_ids(state):
             pred, args = self._atom(i)
             colour = ACHIEVED if i in self.goal_pos else VIOLATED if i in self.goal_neg else STATE
             atoms.append((code[(pred, colour)], args))
@@ -234,11 +234,3 @@ def _closure(edges: list[tuple[int, ...]]) -> set[tuple[int, int]] | None:
             stack.extend(succ.get(x, ()))
     return out
 
-
-def _bits(mask: int) -> list[int]:
-    out = []
-    while mask:
-        low = mask & -mask
-        out.append(low.bit_length() - 1)
-        mask ^= low
-    return out
