@@ -134,9 +134,17 @@ def val_check(domain: Path, task: Path, plan: Path) -> bool | None:
 
 
 def load_results(path: Path) -> list[dict]:
+    """The rows, the first one per (task, planner) only (two runs racing on a task may both append)."""
     if not path.exists():
         return []
-    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows, seen = [], set()
+    for line in path.read_text().splitlines():
+        if line.strip():
+            row = json.loads(line)
+            if (row["task"], row["planner"]) not in seen:
+                seen.add((row["task"], row["planner"]))
+                rows.append(row)
+    return rows
 
 
 def bench(args: argparse.Namespace) -> None:

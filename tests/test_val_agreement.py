@@ -27,7 +27,9 @@ def val_verdict(domain: Path, problem: Path, plan: Path) -> bool:
                          capture_output=True, text=True, timeout=120).stdout
     if "Plan valid" in out:
         return True
-    assert "Plan failed" in out or "Goal not satisfied" in out or "Plan invalid" in out, out[-500:]
+    # "Bad plan description!": VAL's word for a step it cannot read (e.g. an argument of the wrong type)
+    assert any(w in out for w in ("Plan failed", "Goal not satisfied", "Plan invalid", "Bad plan description")), \
+        out[-500:]
     return False
 
 
