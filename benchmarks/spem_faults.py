@@ -91,7 +91,8 @@ def main() -> None:
             f"{r['injected'].get(injected, 0)} / {r['handled'].get(seen, 0)}" for r in rows) + " |")
     lines += ["", "Readings are taken in pairs: one rejected pair may hold two bad readings, so 'seen' counts "
               "rejected pairs and can be lower than 'injected'; a planner fault drawn for a stream that the "
-              "monitor cancelled before it fired (the goal changed, an action failed) is injected, never seen. "
+              "monitor cancelled before it fired (the goal changed, an action failed) is injected but never "
+              "seen. "
               "'Stopped by rule': 10 rejected pairs in a row (sensor-unreliable) or 5 planner faults in a row "
               "(planner-failed); both end the episode without dispatching anything unconfirmed."]
     atomic_write_text(Path(args.out), "\n".join(lines) + "\n")

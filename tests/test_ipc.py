@@ -53,7 +53,9 @@ def test_learn_then_plan_task_writes_a_valid_plan(ferry_dk: Path, tmp_path: Path
     domain = load_domain(FERRY / "domain.pddl")
     assert validate(Task(domain, load_problem(task_file, domain)), read_plan(plan)).valid
     summary = json.loads(r.stdout.strip().splitlines()[-1])
-    assert summary["solved"] and summary["steps"] == len(read_plan(plan)) and summary["removed"] >= 0
+    assert summary["solved"] and summary["first_steps"] == len(read_plan(plan)) and summary["removed"] >= 0
+    best = Path(summary["plan_file"])  # PLAN.2 when the improvement phase found a shorter plan
+    assert summary["steps"] == len(read_plan(best)) <= len(read_plan(plan))
 
 
 def test_a_plan_the_validator_rejects_is_never_written(ferry_dk: Path, tmp_path: Path,
