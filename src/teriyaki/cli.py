@@ -99,8 +99,8 @@ def _cmd_dataset_build(args: argparse.Namespace) -> int:
 
     cfg = BuildConfig(domain=args.domain, n=args.n, out=Path(args.out), seed=args.seed, planner=args.planner,
                       exclude=[Path(p) for p in args.exclude], workers=args.workers, executor=args.executor,
-                      timeout=args.timeout, n_validation=args.validation, n_test=args.test,
-                      generator=args.generator, params=_generator_params(args),
+                      ray_address=args.ray_address, timeout=args.timeout, n_validation=args.validation,
+                      n_test=args.test, generator=args.generator, params=_generator_params(args),
                       problems=Path(args.problems) if args.problems else None)
     m = build_dataset(cfg, progress=not args.quiet)
     print(f"{args.out}: {m['counts']} pairs; {m['status']}; mean plan length {m['mean_plan_length']['train']:.3f}; "
@@ -297,7 +297,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--exclude", action="append", default=[], metavar="DIR",
                    help="never include a problem equal to one in DIR (e.g. ../shared/reference/test/problems)")
     b.add_argument("--workers", type=int, default=os.cpu_count() or 1)
-    b.add_argument("--executor", choices=["local", "ray"], default="local")
+    b.add_argument("--executor", choices=["local", "ray"], default="local",
+                   help="local: a process pool; ray: Ray tasks (pip install -e '.[ray]')")
+    b.add_argument("--ray-address", metavar="HOST:PORT", help="an existing Ray cluster (`ray start --head`); "
+                   "default: RAY_ADDRESS, else a private local instance with --workers CPUs")
     b.add_argument("--timeout", type=float, default=60.0, help="seconds per problem")
     b.add_argument("--validation", type=int, default=500, help="validation pairs (default 500)")
     b.add_argument("--test", type=int, default=500, help="test pairs (default 500)")

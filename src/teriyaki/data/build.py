@@ -21,14 +21,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..atomic import atomic_write_json, atomic_write_text
-from ..domains import is_joint_bar, is_macro
 from ..domains.family import problem_source
 from ..pddl import PDDLError, Task, TeriyakiError, load_domain_text, load_problem
-from ..pddl.grounding import conjuncts
-from ..pddl.plan import Step, format_plan, read_plan
+from ..pddl.plan import read_plan
 from ..pddl.syntax import problem_files, read_text
-from ..pddl.validate import validate
-from .formats import chat_record, paper_completion, paper_prompt
+from .worker import formats, init_worker, problem_key, solve_one
 
 SPLITS = ("train", "validation", "test")
 
@@ -43,6 +40,7 @@ class BuildConfig:
     exclude: list[Path] = field(default_factory=list)
     workers: int = max(1, os.cpu_count() or 1)
     executor: str = "local"
+    ray_address: str | None = None  # an existing Ray cluster (else RAY_ADDRESS, else a private local one)
     timeout: float | None = 60.0
     n_validation: int = 500
     n_test: int = 500
@@ -55,59 +53,6 @@ class BuildConfig:
         return {"domain": str(self.domain), "seed": self.seed, "planner": self.planner, "generator": self.generator,
                 "params": self.params, "problems": str(Path(self.problems).resolve()) if self.problems else None,
                 "exclude": sorted(str(Path(p).resolve()) for p in self.exclude)}
-
-
-def problem_key(task: Task) -> str:
-    """Identity of a problem: its objects, initial facts and goal, whatever the file's layout."""
-    parts = [" ".join(sorted(task.problem.objects)), "\n".join(sorted(str(a) for a in task.problem.init)),
-             "\n".join(sorted(str(c) for c in conjuncts(task.problem.goal)))]
-    return hashlib.sha1("\x00".join(parts).encode()).hexdigest()
-
-
-# ------------------------------------------------------------------ worker side (one process each)
-_W: dict = {}
-
-
-def _init_worker(domain: str, out: str, planner: str, timeout: float | None, excluded: set[str]) -> None:
-    from ..planners import PLANNERS  # noqa: PLC0415 (workers import planners lazily)
-
-    domain_file = Path(out) / "domain.pddl"  # the build's own copy: every worker solves the same domain
-    _W.update(name=domain, domain=load_domain_text(domain_file.read_text(), str(domain_file)), out=Path(out),
-              solve=PLANNERS[planner], timeout=timeout, excluded=excluded)
-
-
-def _solve_one(pid: str) -> dict:
-    from ..planners import NoPlan, PlannerTimeout  # noqa: PLC0415
-
-    out: Path = _W["out"]
-    task = Task.from_files(_W["domain"], out / "problems" / f"{pid}.pddl")
-    key = problem_key(task)
-    record = {"id": pid, "key": key}
-    if key in _W["excluded"]:
-        return {**record, "status": "excluded"}
-    t0 = time.perf_counter()
-    try:
-        result = _W["solve"](task, time_limit=_W["timeout"])
-    except PlannerTimeout:
-        return {**record, "status": "timeout", "seconds": time.perf_counter() - t0}
-    except NoPlan:
-        result = None
-    seconds = time.perf_counter() - t0
-    if result is None or result.plan is None:
-        return {**record, "status": "unsolved", "seconds": seconds}
-    steps = [Step(a.name, a.args) for a in result.plan]
-    check = validate(task, steps)
-    if not check.valid:  # never expected from our planners; kept out of the data if it happens
-        return {**record, "status": "invalid", "seconds": seconds, "reason": str(check.failure)}
-    atomic_write_text(out / "plans" / f"{pid}.plan", format_plan(steps))
-    return {**record, "status": "solved", "seconds": seconds, "length": len(steps), **_formats(task, steps, _W["name"])}
-
-
-def _formats(task: Task, steps: list[Step], domain_name: str) -> dict:
-    """Both JSONL renderings, made where the task is already parsed (the journal keeps them)."""
-    tag = "NO-MACRO" if is_joint_bar(task.domain) and not is_macro(task.domain) else None  # the paper's prompts
-    return {"paper": {"prompt": paper_prompt(task, tag), "completion": paper_completion(steps)},
-            "chat": chat_record(task, steps, domain_name)}
 
 
 # ------------------------------------------------------------------ driver
@@ -149,16 +94,10 @@ def _excluded_keys(dirs: list[Path], domain) -> set[str]:
     return keys
 
 
-def _pool(executor: str, workers: int, initargs: tuple):
-    if executor == "ray":
-        try:
-            from ray.util.multiprocessing import Pool as RayPool  # noqa: PLC0415
-        except ImportError:
-            raise TeriyakiError("--executor ray needs Ray: pip install 'ray[default]'") from None
-        return RayPool(processes=workers, initializer=_init_worker, initargs=initargs)
+def _local_pool(workers: int, initargs: tuple):
     import multiprocessing as mp  # noqa: PLC0415
 
-    return mp.get_context("fork" if sys.platform == "linux" else "spawn").Pool(workers, _init_worker, initargs)
+    return mp.get_context("fork" if sys.platform == "linux" else "spawn").Pool(workers, init_worker, initargs)
 
 
 def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
@@ -214,7 +153,7 @@ def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
             rec = done[pid]
             if "paper" not in rec:  # a journal from an older build: render now
                 task = Task.from_files(domain, out / "problems" / f"{pid}.pddl")
-                rec.update(_formats(task, read_plan(out / "plans" / f"{pid}.plan"), cfg.domain))
+                rec.update(formats(task, read_plan(out / "plans" / f"{pid}.plan"), cfg.domain))
             paper.append(json.dumps(rec["paper"]))
             chat.append(json.dumps(rec["chat"]))
         atomic_write_text(out / f"{name}.jsonl", "".join(line + "\n" for line in paper))
@@ -249,13 +188,20 @@ def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
 
 def _solve_all(cfg: BuildConfig, out: Path, pending: list[str], excluded: set[str], done: dict[str, dict],
                journal_path: Path, progress: bool) -> None:
-    initargs = (cfg.domain, str(out), cfg.planner, cfg.timeout, excluded)
+    initargs = (str(cfg.domain), (out / "domain.pddl").read_text(), cfg.planner, cfg.timeout, excluded)
+    items = [(pid, (out / "problems" / f"{pid}.pddl").read_text()) for pid in pending]
     bar = tqdm(total=len(pending), desc=f"solving ({cfg.planner})", unit="problem", disable=not progress,
                file=sys.stderr, smoothing=0.05)
     failed = 0
     with open(journal_path, "a") as journal:
         def record(rec: dict) -> None:
+            """The one writer: the plan file first, then the journal line (fsynced); each id once."""
             nonlocal failed
+            if rec["id"] in done:  # a retried task's repeat: already recorded
+                return
+            plan = rec.pop("plan", None)
+            if plan is not None:
+                atomic_write_text(out / "plans" / f"{rec['id']}.plan", plan)
             journal.write(json.dumps(rec) + "\n")
             journal.flush()
             os.fsync(journal.fileno())
@@ -264,12 +210,16 @@ def _solve_all(cfg: BuildConfig, out: Path, pending: list[str], excluded: set[st
             bar.update(1)
             bar.set_postfix(unsolved=failed, refresh=False)
 
-        if cfg.workers <= 1 and cfg.executor == "local":
-            _init_worker(*initargs)
-            for pid in pending:
-                record(_solve_one(pid))
+        if cfg.executor == "ray":
+            from .ray_executor import solve_on_ray  # noqa: PLC0415 (Ray is optional)
+
+            solve_on_ray(items, initargs, record, cfg.workers, cfg.ray_address)
+        elif cfg.workers <= 1:
+            init_worker(*initargs)
+            for item in items:
+                record(solve_one(item))
         else:
-            with _pool(cfg.executor, cfg.workers, initargs) as pool:
-                for rec in pool.imap_unordered(_solve_one, pending, chunksize=8):
+            with _local_pool(cfg.workers, initargs) as pool:
+                for rec in pool.imap_unordered(solve_one, items, chunksize=8):
                     record(rec)
     bar.close()
