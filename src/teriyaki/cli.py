@@ -11,7 +11,7 @@ from pathlib import Path
 from .pddl.errors import TeriyakiError
 
 EXIT_BAD_INPUT = 2
-INFERENCE_COMMANDS = ("plan", "evaluate", "simulate", "report", "plan-task")
+INFERENCE_COMMANDS = ("plan", "evaluate", "simulate", "report", "plan-task", "serve")
 
 
 def _inference_threads() -> None:
@@ -155,14 +155,39 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         print(ipc_line(i, action), flush=True)
     s = stream.summary
     if args.json:
-        print(json.dumps({"reached_goal": s.reached_goal, "valid": s.valid, "steps": s.steps,
-                          "model_actions": s.model_actions, "fallback_actions": s.fallback_actions,
-                          "stop_reason": s.stop_reason, "first_action_s": s.first_action_s, "total_s": s.total_s,
-                          "error": s.error}))
+        print(json.dumps(s.to_dict()))
     if not s.reached_goal:
         print(f"teriyaki: plan does not reach the goal ({s.stop_reason}{': ' + s.error if s.error else ''})",
               file=sys.stderr)
     return 0 if s.reached_goal else 1
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    try:
+        import uvicorn  # noqa: PLC0415 (optional: the serve extra)
+
+        from .serve.app import create_app  # noqa: PLC0415
+        from .serve.registry import Limits, Registry  # noqa: PLC0415
+    except ImportError as e:
+        raise TeriyakiError(f"serve needs the serve extra: pip install -e '.[serve]' ({e.name} missing)") from None
+    models = {}
+    for item in args.model:
+        name, sep, path = item.partition("=")
+        if not sep or not Path(path, "model.safetensors").exists():
+            raise TeriyakiError(f"--model {item}: expected NAME=DIR with DIR/model.safetensors")
+        models[name] = Path(path)
+    registry = Registry(models=models, limits=Limits(request_bytes=args.max_request_bytes, objects=args.max_objects,
+                                                     plan_steps=args.max_steps, seconds=args.time_limit))
+    if not args.no_preload:
+        registry.preload()
+    key = args.api_key or os.environ.get("TERIYAKI_API_KEY") or None
+    if args.host not in ("127.0.0.1", "localhost", "::1") and key is None:
+        print(f"teriyaki serve: warning: listening on {args.host} without an API key", file=sys.stderr)
+    print(f"teriyaki serve: http://{args.host}:{args.port} ({len(registry.listed())} models"
+          f"{', API key required' if key else ''})", file=sys.stderr, flush=True)
+    uvicorn.run(create_app(registry, key), host=args.host, port=args.port, log_level=args.log_level,
+                timeout_graceful_shutdown=5)
+    return 0
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
@@ -434,6 +459,21 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--improve-time", type=float, default=0.1, help="share of the time limit for a second plan "
                     "by ff from the initial state, written to PLAN.2 if shorter (default 0.1; 0: none)")
     pt.set_defaults(func=_cmd_plan_task)
+
+    sv = sub.add_parser("serve", help="an HTTP planning server: streaming /v1/plan, OpenAI-style /v1/completions")
+    sv.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1: this machine only)")
+    sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--api-key", help="require this key (Authorization: Bearer KEY or X-API-Key); "
+                    "default: TERIYAKI_API_KEY, else none")
+    sv.add_argument("--model", action="append", default=[], metavar="NAME=DIR",
+                    help="serve a trained model under NAME (repeatable); the shipped models are always served")
+    sv.add_argument("--max-request-bytes", type=int, default=2_000_000)
+    sv.add_argument("--max-objects", type=int, default=2_000, help="objects per problem")
+    sv.add_argument("--max-steps", type=int, default=1_000, help="the largest max_steps a request may ask for")
+    sv.add_argument("--time-limit", type=float, default=60.0, help="seconds per request")
+    sv.add_argument("--no-preload", action="store_true", help="load models at their first request")
+    sv.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
+    sv.set_defaults(func=_cmd_serve)
 
     g = sub.add_parser("generate", help="write random problems of a domain family (built-in or a plug-in)")
     g.add_argument("--domain", required=True, help="built-in family (joint_bar_macro, joint_bar_no_macro, "

@@ -41,6 +41,13 @@ class PlanSummary:
     def steps(self) -> int:
         return self.model_actions + self.fallback_actions
 
+    def to_dict(self) -> dict:
+        """The summary as the CLI's `--json` and the server print it."""
+        return {"reached_goal": self.reached_goal, "valid": self.valid, "steps": self.steps,
+                "model_actions": self.model_actions, "fallback_actions": self.fallback_actions,
+                "stop_reason": self.stop_reason, "first_action_s": self.first_action_s, "total_s": self.total_s,
+                "error": self.error}
+
 
 @dataclass
 class _Trie:

@@ -1,0 +1,8 @@
+"""`teriyaki serve`: the planner as a long-running HTTP service (FastAPI + uvicorn).
+
+Models are loaded once and grounded tasks are shared between requests with the same domain, objects
+and static facts, so a request pays only for decoding: `POST /v1/plan` streams each action as it is
+decoded (NDJSON or SSE), `POST /v1/completions` speaks the OpenAI completions protocol in the paper's
+prompt format, `POST /v1/validate` checks a plan. Layout: `tasks.py` turns request fields into tasks,
+`registry.py` holds the loaded domains and planners, `app.py` has the routes.
+"""

@@ -1,0 +1,95 @@
+"""What a server keeps between requests: parsed domains (their groundings inside) and loaded planners."""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..domains import BUILTIN_DOMAINS, resolve_domain
+from ..model.shipped import load_planner, shipped_model, shipped_relational
+from ..pddl import DomainModel, TeriyakiError, load_domain_text
+
+FALLBACKS = ("auto", "bfs", "gbfs", "ff")
+MODEL_PREFIX = "teriyaki-"  # an OpenAI-style model id: teriyaki-<built-in domain>
+
+
+@dataclass
+class Limits:
+    request_bytes: int = 2_000_000
+    objects: int = 2_000
+    plan_steps: int = 1_000
+    seconds: float = 60.0  # per request: decoding stops after this, the summary says "time-limit"
+
+
+@dataclass
+class Registry:
+    """Thread-safe: requests run in a thread pool. A domain is parsed once per distinct text (the
+    grounding cache lives in the parsed domain); a planner is loaded once per model and options."""
+
+    models: dict[str, Path] = field(default_factory=dict)  # name -> model folder (`--model NAME=DIR`)
+    limits: Limits = field(default_factory=Limits)
+    _domains: dict[str, DomainModel] = field(default_factory=dict)
+    _planners: dict[tuple, object] = field(default_factory=dict)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
+
+    def domain(self, spec: str) -> tuple[str, DomainModel]:
+        """A built-in name, or PDDL text; returns (key, parsed domain)."""
+        if spec in BUILTIN_DOMAINS:
+            return spec, resolve_domain(spec)
+        if spec.startswith(MODEL_PREFIX) and spec[len(MODEL_PREFIX):] in BUILTIN_DOMAINS:
+            return self.domain(spec[len(MODEL_PREFIX):])
+        if "(" not in spec:
+            raise TeriyakiError(f"domain {spec!r}: not a built-in ({', '.join(BUILTIN_DOMAINS)}) nor PDDL text")
+        key = hashlib.sha256(spec.encode()).hexdigest()
+        with self._lock:
+            if key not in self._domains:
+                if len(self._domains) >= 64:
+                    self._domains.clear()
+                self._domains[key] = load_domain_text(spec, "domain")
+            return key, self._domains[key]
+
+    def planner(self, domain_key: str, domain: DomainModel, model: str | None, mask: bool = True,
+                fallback: str | None = "auto", max_steps: int | None = None):
+        if fallback is not None and fallback not in FALLBACKS:
+            raise TeriyakiError(f"fallback {fallback!r}: one of {', '.join(FALLBACKS)} or null")
+        if max_steps is not None and not 0 < max_steps <= self.limits.plan_steps:
+            raise TeriyakiError(f"max_steps {max_steps}: this server allows 1 to {self.limits.plan_steps}")
+        path = None
+        if model and not (model.startswith(MODEL_PREFIX) and model[len(MODEL_PREFIX):] == domain_key):
+            if model not in self.models:
+                raise TeriyakiError(f"model {model!r}: not loaded here (GET /v1/models lists them)")
+            path = self.models[model]
+        key = (domain_key, str(path), mask, fallback, max_steps)
+        with self._lock:
+            if key not in self._planners:
+                spec = domain_key if domain_key in BUILTIN_DOMAINS else "user-domain"
+                planner = load_planner(spec, domain, path, fallback=fallback, mask=mask, max_steps=max_steps)
+                _set_fallback_limit(planner, self.limits.seconds)
+                self._planners[key] = planner
+            return self._planners[key]
+
+    def preload(self) -> None:
+        """Load the shipped models and ground the standard instances now, not at the first request."""
+        from .tasks import build_task, template_problem  # noqa: PLC0415
+
+        for name in self.listed():
+            if name["domain"] in BUILTIN_DOMAINS:
+                key, domain = self.domain(name["domain"])
+                self.planner(key, domain, None)
+                if template_problem(domain) is not None:
+                    build_task(domain, template_problem(domain))
+
+    def listed(self) -> list[dict]:
+        out = [{"id": MODEL_PREFIX + d, "object": "model", "owned_by": "teriyaki", "domain": d}
+               for d in BUILTIN_DOMAINS if shipped_model(d) or shipped_relational(d)]
+        out += [{"id": name, "object": "model", "owned_by": "local", "path": str(path), "domain": None}
+                for name, path in self.models.items()]
+        return out
+
+
+def _set_fallback_limit(planner, seconds: float) -> None:
+    for p in (planner, getattr(planner, "sequence", None), getattr(planner, "relational", None)):
+        if p is not None and hasattr(p, "fallback_time_limit"):
+            p.fallback_time_limit = min(p.fallback_time_limit or seconds, seconds)
