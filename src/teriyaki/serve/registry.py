@@ -10,6 +10,7 @@ from pathlib import Path
 from ..domains import BUILTIN_DOMAINS, resolve_domain
 from ..model.shipped import load_planner, shipped_model, shipped_relational
 from ..pddl import DomainModel, TeriyakiError, load_domain_text
+from .tasks import build_task, template_problem
 
 FALLBACKS = ("auto", "bfs", "gbfs", "ff")
 MODEL_PREFIX = "teriyaki-"  # an OpenAI-style model id: teriyaki-<built-in domain>
@@ -72,8 +73,6 @@ class Registry:
 
     def preload(self) -> None:
         """Load the shipped models and ground the standard instances now, not at the first request."""
-        from .tasks import build_task, template_problem  # noqa: PLC0415
-
         for name in self.listed():
             if name["domain"] in BUILTIN_DOMAINS:
                 key, domain = self.domain(name["domain"])

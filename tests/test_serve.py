@@ -1,0 +1,244 @@
+"""`teriyaki serve` for real: a uvicorn server on a free localhost port, driven by httpx and by the
+official openai client: streaming (NDJSON, SSE), completions in the paper's format, validation,
+disconnects, bad input, limits, API keys and concurrent streams."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+httpx = pytest.importorskip("httpx")
+pytest.importorskip("fastapi")
+pytest.importorskip("uvicorn")
+
+from conftest import REFERENCE  # noqa: E402
+
+from teriyaki.data.formats import paper_prompt  # noqa: E402
+from teriyaki.domains import resolve_domain  # noqa: E402
+from teriyaki.domains.blocksworld import problem_pddl  # noqa: E402
+from teriyaki.pddl import Task  # noqa: E402
+from teriyaki.pddl.plan import parse_plan  # noqa: E402
+from teriyaki.pddl.validate import validate  # noqa: E402
+from teriyaki.serve.tasks import goal_facts  # noqa: E402
+
+KEY = "test-key-0123"
+PROBLEMS = sorted((REFERENCE / "test" / "problems").glob("*.pddl"))
+HEADERS = {"Authorization": f"Bearer {KEY}"}
+
+
+def free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_server(*extra: str) -> tuple[subprocess.Popen, str]:
+    port = free_port()
+    proc = subprocess.Popen([sys.executable, "-m", "teriyaki.cli", "serve", "--port", str(port), *extra],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 120
+    while True:
+        try:
+            if httpx.get(url + "/healthz", timeout=2).status_code == 200:
+                return proc, url
+        except httpx.TransportError:
+            pass
+        assert proc.poll() is None, proc.stderr.read()
+        assert time.time() < deadline, "the server did not start"
+        time.sleep(0.2)
+
+
+@pytest.fixture(scope="module")
+def server():
+    proc, url = start_server("--api-key", KEY, "--max-request-bytes", "200000", "--max-objects", "200")
+    yield url
+    proc.terminate()
+    proc.wait(timeout=30)
+
+
+def plan_ndjson(url: str, body: dict) -> list[dict]:
+    with httpx.stream("POST", url + "/v1/plan", json=body, headers=HEADERS, timeout=60) as r:
+        assert r.status_code == 200, r.read()
+        assert r.headers["content-type"].startswith("application/x-ndjson")
+        return [json.loads(line) for line in r.iter_lines() if line]
+
+
+def test_plan_streams_valid_actions_then_a_summary(server: str) -> None:
+    domain = resolve_domain("joint_bar_macro")
+    for f in PROBLEMS[:5]:
+        events = plan_ndjson(server, {"domain": "joint_bar_macro", "problem": f.read_text()})
+        *actions, summary = events
+        assert all(e["type"] == "action" for e in actions) and summary["type"] == "summary"
+        assert summary["reached_goal"] and summary["steps"] == len(actions) > 0
+        plan = parse_plan("\n".join(e["line"] for e in actions))
+        assert validate(Task.from_files(domain, f), plan).valid
+
+
+def test_sse_and_non_streaming_give_the_same_plan(server: str) -> None:
+    body = {"domain": "joint_bar_no_macro", "problem": PROBLEMS[7].read_text()}
+    ndjson = [e["action"] for e in plan_ndjson(server, body)[:-1]]
+    with httpx.stream("POST", server + "/v1/plan", json=body, headers={**HEADERS, "Accept": "text/event-stream"},
+                      timeout=60) as r:
+        assert r.headers["content-type"].startswith("text/event-stream")
+        text = r.read().decode()
+    events = [json.loads(line[len("data: "):]) for line in text.splitlines() if line.startswith("data: ")]
+    assert [e["action"] for e in events if e["type"] == "action"] == ndjson
+    assert "event: summary" in text
+    whole = httpx.post(server + "/v1/plan", json={**body, "stream": False}, headers=HEADERS, timeout=60).json()
+    assert [line.split(": ", 1)[1] for line in whole["plan"]] == ndjson and whole["summary"]["reached_goal"]
+
+
+def test_state_and_goal_as_facts_on_the_standard_instance(server: str) -> None:
+    domain = resolve_domain("joint_bar_macro")
+    task = Task.from_files(domain, PROBLEMS[3])
+    state = [f"({' '.join(f)})" for f in task.facts(task.init)]
+    events = plan_ndjson(server, {"domain": "joint_bar_macro", "state": state, "goal": goal_facts(task)})
+    assert events[-1]["reached_goal"]
+    assert validate(task, parse_plan("\n".join(e["line"] for e in events[:-1]))).valid
+
+
+def test_validate_endpoint(server: str) -> None:
+    f = PROBLEMS[0]
+    plan = (REFERENCE / "test" / "probe_macro" / (f.stem + ".plan"))
+    plan_text = plan.read_text() if plan.exists() else "\n".join(
+        e["line"] for e in plan_ndjson(server, {"domain": "joint_bar_macro", "problem": f.read_text()})[:-1])
+    ok = httpx.post(server + "/v1/validate", headers=HEADERS, timeout=60,
+                    json={"domain": "joint_bar_macro", "problem": f.read_text(), "plan": plan_text}).json()
+    assert ok["valid"] is True
+    short = "\n".join(plan_text.strip().splitlines()[:-1])
+    bad = httpx.post(server + "/v1/validate", headers=HEADERS, timeout=60,
+                     json={"domain": "joint_bar_macro", "problem": f.read_text(), "plan": short}).json()
+    assert bad["valid"] is False and bad["failure"]["kind"] == "goal"
+
+
+def test_openai_client_completions_stream_and_not(server: str) -> None:
+    openai = pytest.importorskip("openai")
+    client = openai.OpenAI(base_url=server + "/v1", api_key=KEY)
+    assert "teriyaki-joint_bar_macro" in [m.id for m in client.models.list()]
+    for name, f in (("joint_bar_macro", PROBLEMS[11]), ("joint_bar_no_macro", PROBLEMS[12])):
+        domain = resolve_domain(name)
+        task = Task.from_files(domain, f)
+        prompt = paper_prompt(task, "NO-MACRO" if "no_macro" in name else None)
+        # the paper's call: temperature 0, stop at END
+        whole = client.completions.create(model="teriyaki-joint_bar_macro", prompt=prompt, temperature=0,
+                                          max_tokens=1000, stop=["END"])
+        text = whole.choices[0].text
+        assert text.startswith(" 0.00100: (") and "END" not in text and whole.choices[0].finish_reason == "stop"
+        assert validate(task, parse_plan(text)).valid
+        pieces = [c.choices[0].text for c in client.completions.create(
+            model="teriyaki-joint_bar_macro", prompt=prompt, temperature=0, stop=["END"], stream=True)]
+        assert "".join(pieces) == text and len([p for p in pieces if p.strip()]) == len(parse_plan(text))
+    no_stop = client.completions.create(model="teriyaki-joint_bar_macro", prompt=prompt, temperature=0)
+    assert no_stop.choices[0].text.endswith("\n END")
+    with pytest.raises(openai.BadRequestError, match="temperature"):
+        client.completions.create(model="teriyaki-joint_bar_macro", prompt=prompt, temperature=0.7)
+
+
+def long_blocksworld(n: int = 40) -> str:
+    blocks = [f"b{i}" for i in range(1, n + 1)]
+    return problem_pddl([blocks], [list(reversed(blocks))])
+
+
+def test_a_client_that_disconnects_cancels_its_stream(server: str) -> None:
+    body = {"domain": "blocksworld", "problem": long_blocksworld(), "max_steps": 1000}
+    with httpx.stream("POST", server + "/v1/plan", json=body, headers=HEADERS, timeout=60) as r:
+        first = next(r.iter_lines())
+        assert json.loads(first)["type"] == "action"
+    # the connection is closed here, long before a 40-block plan (~80 actions) is written
+    deadline = time.time() + 30
+    while True:
+        health = httpx.get(server + "/healthz", timeout=5).json()
+        if health["active_streams"] == 0 and health["cancelled"] >= 1:
+            break
+        assert time.time() < deadline, health
+        time.sleep(0.1)
+
+
+def test_bad_input_is_a_4xx_with_one_line(server: str, tmp_path: Path) -> None:
+    broken = PROBLEMS[0].read_text().replace("(:goal", "(:goal (", 1)
+    r = httpx.post(server + "/v1/plan", headers=HEADERS, timeout=30, json={"domain": "joint_bar_macro",
+                                                                           "problem": broken})
+    assert r.status_code == 400
+    message = r.json()["error"]["message"]
+    assert "\n" not in message and message.startswith("problem")
+    # the CLI says the same of the same text
+    (tmp_path / "problem").write_text(broken)
+    cli = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan", "joint_bar_macro", "problem"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert cli.returncode == 2 and cli.stderr.strip() == f"teriyaki: error: {message}"
+    for body, status, needle in [
+        ({"domain": "joint_bar_macro", "state": ["(angle_joint angle0 nojoint)"], "goal": []}, 400, "unknown"),
+        ({"domain": "nowhere", "problem": "x"}, 400, "not a built-in"),
+        ({"domain": "joint_bar_macro", "problem": PROBLEMS[0].read_text(), "colour": 1}, 422, "colour"),
+        ({"domain": "joint_bar_macro", "problem": PROBLEMS[0].read_text(), "max_steps": 10**6}, 400, "max_steps"),
+    ]:
+        r = httpx.post(server + "/v1/plan", headers=HEADERS, timeout=30, json=body)
+        assert r.status_code == status and needle in r.json()["error"]["message"], r.text
+    r = httpx.post(server + "/v1/plan", headers={**HEADERS, "Content-Type": "application/json"}, timeout=30,
+                   content=b"{not json")
+    assert r.status_code == 400 and "not JSON" in r.json()["error"]["message"]
+
+
+def test_limits(server: str) -> None:
+    huge = {"domain": "joint_bar_macro", "problem": PROBLEMS[0].read_text() + " " * 300_000}
+    r = httpx.post(server + "/v1/plan", headers=HEADERS, timeout=30, json=huge)
+    assert r.status_code == 413
+    many = {"domain": "blocksworld", "problem": long_blocksworld(250)}
+    r = httpx.post(server + "/v1/plan", headers=HEADERS, timeout=30, json=many)
+    assert r.status_code == 400 and "at most 200" in r.json()["error"]["message"]
+
+
+def test_api_key(server: str) -> None:
+    body = {"domain": "joint_bar_macro", "problem": PROBLEMS[0].read_text(), "stream": False}
+    assert httpx.post(server + "/v1/plan", json=body, timeout=30).status_code == 401
+    assert httpx.post(server + "/v1/plan", json=body, timeout=30, headers={"X-API-Key": "wrong"}).status_code == 401
+    assert httpx.post(server + "/v1/plan", json=body, timeout=30, headers={"X-API-Key": KEY}).status_code == 200
+    assert httpx.get(server + "/healthz", timeout=5).status_code == 200  # liveness needs no key
+
+
+def test_twenty_concurrent_streams(server: str) -> None:
+    domain = resolve_domain("joint_bar_macro")
+    results: dict[int, list[dict]] = {}
+    errors: list[BaseException] = []
+
+    def one(i: int) -> None:
+        try:
+            results[i] = plan_ndjson(server, {"domain": "joint_bar_macro", "problem": PROBLEMS[100 + i].read_text()})
+        except BaseException as e:  # noqa: BLE001 (reported below)
+            errors.append(e)
+
+    threads = [threading.Thread(target=one, args=(i,)) for i in range(20)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    assert not errors and len(results) == 20
+    for i, events in results.items():
+        task = Task.from_files(domain, PROBLEMS[100 + i])
+        assert events[-1]["reached_goal"]
+        assert validate(task, parse_plan("\n".join(e["line"] for e in events[:-1]))).valid
+
+
+def test_binds_localhost_by_default_and_needs_no_key_when_none_is_set() -> None:
+    proc, url = start_server("--no-preload")
+    try:
+        body = {"domain": "blocksworld", "problem": long_blocksworld(6), "stream": False}
+        r = httpx.post(url + "/v1/plan", json=body, timeout=60)
+        assert r.status_code == 200 and r.json()["summary"]["reached_goal"]
+        port = int(url.rsplit(":", 1)[1])
+        listening = [line.split()[1] for line in Path("/proc/net/tcp").read_text().splitlines()[1:]
+                     if line.split()[3] == "0A"] if Path("/proc/net/tcp").exists() else []
+        if listening:  # local_address of listening sockets, hex IP:port; 0100007F is 127.0.0.1
+            assert f"0100007F:{port:04X}" in listening and f"00000000:{port:04X}" not in listening
+    finally:
+        proc.terminate()
+        proc.wait(timeout=30)
