@@ -242,3 +242,89 @@ def test_binds_localhost_by_default_and_needs_no_key_when_none_is_set() -> None:
     finally:
         proc.terminate()
         proc.wait(timeout=30)
+
+
+# ------------------------------------------------------------------ `plan --backend openai`, the paper's client
+def test_openai_backend_against_our_server(server: str) -> None:
+    f = PROBLEMS[21]
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan", "joint_bar_no_macro", str(f), "--backend",
+                        "openai", "--base-url", server + "/v1", "--model", "teriyaki-joint_bar_macro", "--api-key",
+                        KEY, "--json"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    *lines, summary = r.stdout.strip().splitlines()
+    summary = json.loads(summary)
+    assert summary["reached_goal"] and summary["fallback_actions"] == 0 and summary["model_actions"] == len(lines)
+    assert validate(Task.from_files(resolve_domain("joint_bar_no_macro"), f), parse_plan("\n".join(lines))).valid
+
+
+class FakeCompletions:
+    """An OpenAI-compatible server that streams a canned completion, line by line."""
+
+    def __init__(self, text: str) -> None:
+        import uvicorn
+        from fastapi import FastAPI
+        from fastapi.responses import StreamingResponse
+
+        app = FastAPI()
+
+        @app.post("/v1/completions")
+        async def completions() -> StreamingResponse:
+            async def events():
+                for i, piece in enumerate(text.split("\n")):
+                    chunk = {"id": "x", "object": "text_completion", "created": 0, "model": "fake",
+                             "choices": [{"text": ("\n" if i else "") + piece, "index": 0, "logprobs": None,
+                                          "finish_reason": None}]}
+                    yield "data: " + json.dumps(chunk) + "\n\n"
+                yield "data: [DONE]\n\n"
+
+            return StreamingResponse(events(), media_type="text/event-stream")
+
+        self.port = free_port()
+        self.server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=self.port, log_level="error"))
+        self.thread = threading.Thread(target=self.server.run, daemon=True)
+
+    def __enter__(self) -> str:
+        self.thread.start()
+        deadline = time.time() + 30
+        while not self.server.started:
+            assert time.time() < deadline
+            time.sleep(0.05)
+        return f"http://127.0.0.1:{self.port}/v1"
+
+    def __exit__(self, *exc: object) -> None:
+        self.server.should_exit = True
+        self.thread.join(10)
+
+
+@pytest.mark.parametrize("corruption", ["inapplicable", "malformed"])
+def test_openai_backend_falls_back_after_a_bad_streamed_action(corruption: str) -> None:
+    from teriyaki.pddl.plan import format_plan
+    from teriyaki.planners import PLANNERS
+    from teriyaki.remote.openai_planner import OpenAIPlanner
+
+    domain = resolve_domain("joint_bar_macro")
+    task = Task.from_files(domain, PROBLEMS[30])
+    plan = PLANNERS["bfs"](task).plan
+    assert len(plan) >= 4
+    bad = str(plan[3]) if corruption == "inapplicable" else "(rotate-everything now)"
+    lines = format_plan(plan).splitlines()
+    lines[2] = f"2.00100: {bad}"  # step 4's action at step 3: its preconditions do not hold yet
+    assert corruption != "inapplicable" or not task.is_applicable(task.apply(task.apply(task.init, plan[0]),
+                                                                             plan[1]), plan[3])
+    with FakeCompletions(" " + "\n".join(lines) + "\n END") as url:
+        stream = OpenAIPlanner(url, "fake", fallback="bfs").plan(task)
+        actions = list(stream)
+    s = stream.summary
+    assert s.stop_reason == corruption and s.model_actions == 2 and s.fallback_actions > 0 and s.reached_goal
+    assert actions[:2] == plan[:2]
+    assert validate(task, parse_plan(format_plan(actions))).valid
+
+
+def test_openai_backend_unreachable_server_still_plans_by_fallback() -> None:
+    from teriyaki.remote.openai_planner import OpenAIPlanner
+
+    task = Task.from_files(resolve_domain("joint_bar_macro"), PROBLEMS[31])
+    stream = OpenAIPlanner(f"http://127.0.0.1:{free_port()}/v1", "none", fallback="bfs", timeout=5).plan(task)
+    actions = list(stream)
+    assert stream.summary.stop_reason == "server-error" and stream.summary.model_actions == 0
+    assert stream.summary.reached_goal and validate(task, parse_plan("\n".join(map(str, actions)))).valid

@@ -147,9 +147,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     domain = resolve_domain(args.domain)
     task = Task.from_files(domain, args.problem)
-    kw = {"search": False} if args.no_search else {}
-    planner = load_planner(args.domain, domain, args.model, mask=not args.no_mask,
-                           fallback=None if args.no_fallback else args.fallback, max_steps=args.max_steps, **kw)
+    if args.backend == "openai":
+        planner = _openai_planner(args, domain)
+    else:
+        kw = {"search": False} if args.no_search else {}
+        planner = load_planner(args.domain, domain, args.model, mask=not args.no_mask,
+                               fallback=None if args.no_fallback else args.fallback, max_steps=args.max_steps, **kw)
     stream = planner.plan(task)
     for i, action in enumerate(stream):
         print(ipc_line(i, action), flush=True)
@@ -188,6 +191,18 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     uvicorn.run(create_app(registry, key), host=args.host, port=args.port, log_level=args.log_level,
                 timeout_graceful_shutdown=5)
     return 0
+
+
+def _openai_planner(args: argparse.Namespace, domain):
+    from .domains import is_joint_bar
+    from .remote.openai_planner import OpenAIPlanner
+
+    if not args.base_url or not args.model:
+        raise TeriyakiError("--backend openai needs --base-url URL and --model NAME")
+    fallback = None if args.no_fallback else args.fallback
+    if fallback == "auto":  # optimal where it is cheap (the paper's domains), fast elsewhere
+        fallback = "bfs" if is_joint_bar(domain) else "ff"
+    return OpenAIPlanner(args.base_url, args.model, args.api_key or os.environ.get("OPENAI_API_KEY"), fallback)
 
 
 def _cmd_learn(args: argparse.Namespace) -> int:
@@ -364,7 +379,13 @@ def build_parser() -> argparse.ArgumentParser:
     pl = sub.add_parser("plan", help="plan with the neural planner, streaming each action as it is decoded")
     pl.add_argument("domain", help="domain file or built-in name (built-ins have a shipped model)")
     pl.add_argument("problem")
-    pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain)")
+    pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain); with "
+                    "--backend openai the server's model name")
+    pl.add_argument("--backend", choices=["local", "openai"], default="local",
+                    help="openai: stream from an OpenAI-compatible completions server (ours, vLLM, a hosted model) "
+                    "in the paper's prompt format; each action is checked as it arrives")
+    pl.add_argument("--base-url", help="with --backend openai: e.g. http://127.0.0.1:8000/v1")
+    pl.add_argument("--api-key", help="with --backend openai (default: OPENAI_API_KEY)")
     pl.add_argument("--no-mask", action="store_true", help="free generation, as in the paper")
     pl.add_argument("--no-fallback", action="store_true", help="no symbolic completion if the model fails")
     pl.add_argument("--fallback", choices=["auto", "bfs", "gbfs", "ff"], default="auto",
