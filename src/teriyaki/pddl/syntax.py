@@ -240,7 +240,15 @@ def _parse(kind: type, text: str, file: str | None):
 
 def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
     file = str(file) if file is not None else None
-    return _convert_domain(_parse(DomainParser, text, file), text, file)
+    return _convert_domain(_parse(DomainParser, _root_type_untyped(text), file), text, file)
+
+
+def _root_type_untyped(text: str) -> str:
+    """`?x - object` in a domain without `(:types ...)` (unified-planning's PDDLWriter writes it) means
+    untyped; the `pddl` library rejects it, so drop the annotation (same line numbers)."""
+    if re.search(r"\(:types\b", text, flags=re.IGNORECASE):
+        return text
+    return re.sub(r"\s-\s+object(?=[\s()])", " ", text, flags=re.IGNORECASE)
 
 
 def load_problem_text(text: str, domain: DomainModel, file: str | Path | None = None) -> ProblemModel:

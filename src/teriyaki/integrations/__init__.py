@@ -1,0 +1,1 @@
+"""Bridges to other planning toolkits (unified-planning)."""
