@@ -93,6 +93,12 @@ class GPT(nn.Module):
     def n_params(self) -> int:
         return sum(p.numel() for p in self.parameters())
 
+    @torch.no_grad()
+    def step(self, tokens: list[int], past: KVCache | None = None):
+        """The decoder's call (as `gpt_numpy.NumpyGPT.step`): logits of the last token as numpy, new cache."""
+        logits, cache = self(torch.tensor([tokens]), past)
+        return logits[0, -1].numpy(), cache
+
     def forward(self, idx: torch.Tensor, past: KVCache | None = None) -> tuple[torch.Tensor, KVCache]:
         """Logits for every position of `idx` (continuing after `past`), and the extended cache."""
         start = past[0][0].shape[2] if past else 0

@@ -17,12 +17,10 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import torch
+import numpy as np
 
 from ..pddl import GroundAction, Task, TeriyakiError
-from .checkpoint import load_checkpoint
 from .encoding import StepEncoder
-from .gpt import GPT
 from .tokenizer import Tokenizer
 
 
@@ -134,7 +132,6 @@ class PlanStream:
             s.total_s = time.perf_counter() - t0
 
     # -------------------------------------------------------------- one action, masked
-    @torch.no_grad()
     def _masked_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
         task, state = self.task, self.state
         root = _Trie()
@@ -155,28 +152,27 @@ class PlanStream:
             if len(node.children) == 1:
                 t = next(iter(node.children))
             else:
-                logits, cache = model(torch.tensor([pending]), cache)
+                logits, cache = model.step(pending, cache)
                 pending = []
                 allowed = list(node.children)
-                t = allowed[int(torch.argmax(logits[0, -1, allowed]))]
+                t = allowed[int(np.argmax(logits[allowed]))]
             pending.append(t)
             node = node.children[t]
         return node.action, ""
 
     # -------------------------------------------------------------- one action, free
-    @torch.no_grad()
     def _free_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
         p, task, tok = self.planner, self.task, self.planner.tok
-        logits, cache = p.model(torch.tensor([enc.prompt(self.state)]))
+        logits, cache = p.model.step(enc.prompt(self.state))
         out: list[int] = []
         while True:
-            t = int(torch.argmax(logits[0, -1]))
+            t = int(np.argmax(logits))
             if t == tok.end and not out:
                 return None, "end-token"
             out.append(t)
             if t == tok.close or t == tok.end or len(out) > 24:
                 break
-            logits, cache = p.model(torch.tensor([[t]]), cache)
+            logits, cache = p.model.step([t], cache)
         words = tok.decode(out).split()
         action = None
         if len(words) >= 3 and words[0] == "(" and words[-1] == ")":
@@ -197,15 +193,22 @@ class PlanStream:
 
 
 class NeuralPlanner:
-    def __init__(self, model: GPT, tok: Tokenizer, tag: str, mask: bool = True, fallback: str | None = "bfs",
+    """`model` is `gpt.GPT` (torch: training, evaluation during training) or `gpt_numpy.NumpyGPT` (what
+    `load` gives: no torch import, so a cold `teriyaki plan` starts in a fraction of the time)."""
+
+    def __init__(self, model, tok: Tokenizer, tag: str, mask: bool = True, fallback: str | None = "bfs",
                  max_steps: int = 64, fallback_time_limit: float | None = 60.0) -> None:
-        self.model, self.tok, self.tag = model.eval(), tok, tag
+        self.model, self.tok, self.tag = model.eval() if hasattr(model, "eval") else model, tok, tag
         self.mask, self.fallback, self.max_steps = mask, fallback, max_steps
         self.fallback_time_limit = fallback_time_limit
 
     @classmethod
-    def load(cls, path: str | Path, tag: str | None = None, **kw) -> NeuralPlanner:
-        model, tok, meta = load_checkpoint(path)
+    def load(cls, path: str | Path, tag: str | None = None, backend: str = "numpy", **kw) -> NeuralPlanner:
+        if backend == "numpy":
+            from .gpt_numpy import load_numpy_checkpoint as load  # noqa: PLC0415
+        else:
+            from .checkpoint import load_checkpoint as load  # noqa: PLC0415
+        model, tok, meta = load(path)
         return cls(model, tok, tag or meta.get("tag", "MACRO"), **kw)
 
     def plan(self, task: Task, state: int | None = None) -> PlanStream:

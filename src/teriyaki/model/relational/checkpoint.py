@@ -13,10 +13,10 @@ from safetensors.torch import load_file, save_file
 
 from ...atomic import atomic_write_json
 from ...pddl import TeriyakiError
+from ..arch import ARCH, checkpoint_arch  # noqa: F401 (checkpoint_arch re-exported)
 from .graph import Vocabulary
 from .network import RelationalConfig, RelationalNet
 
-ARCH = "relational"
 WEIGHTS, CONFIG = "model.safetensors", "config.json"
 
 
@@ -47,23 +47,6 @@ def save_dk(path: str | Path, net: RelationalNet, extra: dict | None = None) -> 
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-
-
-def checkpoint_arch(path: str | Path) -> str:
-    """'relational' or 'sequence' (the GPT checkpoints, which predate the field), from config.json; a
-    single file is a relational DK."""
-    if Path(path).is_file():
-        return ARCH
-    config = Path(path) / CONFIG
-    if not config.exists():
-        raise TeriyakiError(f"{path}: not a teriyaki model (missing {CONFIG})")
-    try:
-        meta = json.loads(config.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise TeriyakiError(f"{config}: not a valid model config ({e})") from None
-    if not isinstance(meta, dict):
-        raise TeriyakiError(f"{config}: not a valid model config (expected a JSON object)")
-    return str(meta.get("arch", "sequence"))
 
 
 def load_relational(path: str | Path) -> tuple[RelationalNet, dict]:

@@ -8,12 +8,13 @@ model otherwise (another number of links, other object names); a built-in with o
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from ...domains import domain_tag, is_joint_bar
 from ...pddl import DomainModel, Task, TeriyakiError
+from ..arch import checkpoint_arch
 from ..planner import NeuralPlanner
-from ..relational import RelationalPlanner, checkpoint_arch
 
 SHIPPED = Path(__file__).parent
 AUTO = "auto"  # fallback planner: bfs (optimal) for the sequence model, gbfs for relational models
@@ -41,7 +42,7 @@ def load_planner(domain_spec: str, domain: DomainModel, model_path: str | Path |
         mask = kw.get("mask", True)
         rel_kw = {k: v for k, v in kw.items() if k != "mask"}
         return RoutingPlanner(_load(sequence, domain, fallback, **kw),
-                              _load(relational, domain, fallback, **rel_kw) if mask else None)
+                              (lambda: _load(relational, domain, fallback, **rel_kw)) if mask else None)
     return _load(sequence or relational, domain, fallback, **kw)
 
 
@@ -49,6 +50,8 @@ def _load(path: Path, domain: DomainModel, fallback: str | None, **kw):
     if kw.get("max_steps") is None:  # each family has its own default bound
         kw.pop("max_steps", None)
     if checkpoint_arch(path) == "relational":
+        from ..relational import RelationalPlanner  # noqa: PLC0415 (torch: only when a relational model is used)
+
         planner = RelationalPlanner.load(path, fallback="gbfs" if fallback == AUTO else fallback, **kw)
         planner.net.vocab.check_domain(domain, str(path))
         return planner
@@ -62,12 +65,19 @@ def _load(path: Path, domain: DomainModel, fallback: str | None, **kw):
 
 
 class RoutingPlanner:
-    """The sequence model for problems whose every object it knows, the relational model for the rest."""
+    """The sequence model for problems whose every object it knows, the relational model for the rest.
+    The relational model (torch) is loaded at its first use, so the paper's problems never import torch."""
 
-    def __init__(self, sequence: NeuralPlanner, relational: RelationalPlanner | None) -> None:
-        self.sequence, self.relational = sequence, relational
+    def __init__(self, sequence: NeuralPlanner, relational: Callable[[], object] | None) -> None:
+        self.sequence, self._load_relational, self._relational = sequence, relational, None
 
-    def choose(self, task: Task) -> NeuralPlanner | RelationalPlanner:
+    @property
+    def relational(self):
+        if self._relational is None and self._load_relational is not None:
+            self._relational = self._load_relational()
+        return self._relational
+
+    def choose(self, task: Task):
         if all(o in self.sequence.tok.index for o in task.objects) or self.relational is None:
             return self.sequence
         return self.relational
