@@ -130,8 +130,6 @@ t0 = time.perf_counter()
 from teriyaki.domains import resolve_domain
 from teriyaki.pddl import Task
 t_imports_pddl = time.perf_counter()
-import torch
-t_torch = time.perf_counter()
 from teriyaki.model.shipped import load_planner
 t_imports = time.perf_counter()
 domain = resolve_domain("joint_bar_macro")
@@ -142,8 +140,8 @@ t_load = time.perf_counter()
 stream = planner.plan(task)
 next(stream)
 t_first = time.perf_counter()
-print(t_imports_pddl - t0, t_torch - t_imports_pddl, t_imports - t_torch, t_ground - t_imports, t_load - t_ground,
-      t_first - t_load)
+print(t_imports_pddl - t0, t_imports - t_imports_pddl, t_ground - t_imports, t_load - t_ground, t_first - t_load,
+      int("torch" in sys.modules))
 """
 
 
@@ -155,9 +153,9 @@ def cold(problems: list[Path], n: int = 10) -> dict:
         out = subprocess.run([sys.executable, "-c", COLD, str(f)], capture_output=True, text=True, env=env,
                              check=True).stdout.split()
         phases.append([float(x) for x in out])
-    names = ["import_teriyaki_pddl", "import_torch", "import_model", "parse_and_ground", "load_model",
-             "first_action"]
+    names = ["import_teriyaki_pddl", "import_model", "parse_and_ground", "load_model", "first_action"]
     breakdown = {k: 1000 * statistics.median(p[i] for p in phases) for i, k in enumerate(names)}
+    breakdown["torch_imported"] = any(p[-1] for p in phases)
 
     def process_ms(cmd: list[str], marker: str | None) -> float:
         times = []
@@ -207,7 +205,8 @@ def main() -> None:
     print(f"{conc['clients']} concurrent streams: {conc['errors']} errors, {conc['invalid']} invalid, first action "
           f"median {conc['first_ms_median']:.1f} ms, p99 {conc['first_ms_p99']:.1f} ms, {conc['wall_s']:.2f} s in all")
     c = cold_figures
-    phases = ", ".join(f"{k} {v:.0f}" for k, v in c["breakdown_ms"].items())
+    phases = ", ".join(f"{k} {v:.0f}" for k, v in c["breakdown_ms"].items() if k != "torch_imported")
+    phases += f"; torch imported: {c['breakdown_ms']['torch_imported']}"
     print(f"cold `teriyaki plan` phases (ms, median): {phases}")
     print(f"cold `teriyaki plan` to the first printed action: {c['plan_first_action_ms']:.0f} ms (target <= 500)")
     print(f"cold `teriyaki solve --planner gbfs`: {c['solve_gbfs_process_ms']:.0f} ms per process (target <= 200; "

@@ -23,6 +23,7 @@ from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
 from .errors import PDDLError, TeriyakiError, line_of
+from .parsers import new_parser
 
 SUPPORTED_REQUIREMENTS = frozenset(
     {
@@ -230,7 +231,7 @@ _parsers: dict[type, DomainParser | ProblemParser] = {}  # building a lark parse
 
 
 def _parse(kind: type, text: str, file: str | None):
-    parser = _parsers.get(kind) or _parsers.setdefault(kind, kind())
+    parser = _parsers.get(kind) or _parsers.setdefault(kind, new_parser(kind))
     try:
         return parser(text)
     except (UnexpectedInput, _LibPDDLError, ValueError, KeyError, TypeError, AssertionError) as e:
