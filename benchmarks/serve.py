@@ -184,8 +184,12 @@ def main() -> None:
     ap.add_argument("--clients", type=int, default=50)
     ap.add_argument("--cold", type=int, default=10, help="cold processes per figure")
     ap.add_argument("--json", help="write the figures here")
+    ap.add_argument("--cold-only", action="store_true", help="only the cold-process figures")
     args = ap.parse_args()
     problems = PROBLEMS[: args.problems]
+    if args.cold_only:
+        print(json.dumps(cold(PROBLEMS, args.cold)))
+        return
     proc, url = start_server()
     try:
         seq = {d: sequential(url, d, problems) for d in ("joint_bar_macro", "joint_bar_no_macro")}

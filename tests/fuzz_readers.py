@@ -29,7 +29,7 @@ from teriyaki.pddl import Task, TeriyakiError  # noqa: E402
 from teriyaki.pddl.plan import format_plan, parse_plan  # noqa: E402
 from teriyaki.pddl.syntax import load_domain_text, load_problem_text  # noqa: E402
 from teriyaki.pddl.validate import validate  # noqa: E402
-from teriyaki.planners import lazy_ff  # noqa: E402
+from teriyaki.planners.lazy import lazy_ff  # noqa: E402
 
 IPC = Path(os.environ.get("TERIYAKI_IPC2023", HERE.parents[1] / "shared" / "ipc2023-learning"))
 REFERENCE = Path(os.environ.get("TERIYAKI_REFERENCE", HERE.parents[1] / "shared" / "reference"))

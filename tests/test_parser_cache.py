@@ -58,3 +58,18 @@ def test_cache_off(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
     assert type(new_parser(ProblemParser)) is ProblemParser
     assert syntax.new_parser is new_parser  # the one the loaders use
+
+
+def test_domain_cache_round_trip_and_corruption(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from teriyaki.pddl import load_domain_text
+
+    monkeypatch.setenv("TERIYAKI_CACHE_DIR", str(tmp_path))
+    text = (REFERENCE / "domains" / "joint_bar_no_macro.pddl").read_text()
+    first = load_domain_text(text, "a.pddl")
+    (pickled,) = tmp_path.glob("domain-*.pickle")
+    second = load_domain_text(text, "b.pddl")  # from the cache: same model, the caller's file name
+    assert second == first and second.file == "b.pddl" and second is not first
+    pickled.write_bytes(b"\x80\x05broken")
+    assert load_domain_text(text, "c.pddl") == first  # parsed again, and cached anew
+    monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
+    assert load_domain_text(text) == first

@@ -14,7 +14,8 @@ from teriyaki.domains import resolve_domain
 from teriyaki.pddl import Task
 from teriyaki.pddl.plan import Step
 from teriyaki.pddl.validate import validate
-from teriyaki.planners import PLANNERS, bfs, lazy_ff
+from teriyaki.planners import PLANNERS, bfs
+from teriyaki.planners.lazy import lazy_ff
 from teriyaki.planners.postprocess import eliminate_redundant
 from teriyaki.planners.relaxed import FF, INF
 

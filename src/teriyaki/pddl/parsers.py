@@ -1,17 +1,22 @@
-"""The `pddl` library's parsers, with their lark tables cached on disk.
+"""The `pddl` library's parsers, with their lark tables cached on disk; parsed domains cached too.
 
 Building a lark LALR parser from the PDDL grammar takes ~0.1 s, and a process needs two (domain,
 problem): a fifth of a cold `teriyaki solve`. Lark can cache the tables (`cache=PATH`, keyed inside the
 file by a hash of the grammar and the options, so a new grammar or lark version just rebuilds them).
 The library builds its `Lark` inside `BaseParser.__init__`; this module does the same with the cache
 on, and falls back to the library's own constructor if anything about that differs.
+A parsed domain is also kept, pickled, under the hash of its text and of the code that converts it
+(`domain_cache_get` / `domain_cache_put`): the paper's MACRO domain takes ~60 ms to parse, 0.5 ms to load.
 `TERIYAKI_CACHE_DIR` moves the cache (default `$XDG_CACHE_HOME/teriyaki` or `~/.cache/teriyaki`);
 `TERIYAKI_CACHE_DIR=off` turns it off.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import pickle
+import tempfile
 from pathlib import Path
 
 from lark import Lark, Transformer
@@ -47,3 +52,43 @@ def new_parser(kind: type):
         return parser
     except Exception:  # noqa: BLE001 (another pddl version, an unreadable cache: build it the library's way)
         return kind()
+
+
+def _domain_cache_file(text: str) -> Path | None:
+    folder = cache_dir()
+    if folder is None:
+        return None
+    from . import syntax  # noqa: PLC0415 (the converter's source is part of the key)
+
+    key = hashlib.sha256(Path(syntax.__file__).read_bytes() + b"\x00" + text.encode()).hexdigest()[:32]
+    return folder / f"domain-{key}.pickle"
+
+
+def domain_cache_get(text: str):
+    """The parsed domain of `text` if a previous process cached it, else None (any failure: None)."""
+    path = _domain_cache_file(text)
+    if path is None or not path.exists():
+        return None
+    try:
+        with open(path, "rb") as f:
+            model = pickle.load(f)
+        return model if getattr(model, "text", None) == text else None
+    except Exception:  # noqa: BLE001 (a truncated or stale file: parse again)
+        return None
+
+
+def domain_cache_put(text: str, model) -> None:
+    """Write atomically (temp file, then rename), without the in-memory grounding cache."""
+    path = _domain_cache_file(text)
+    if path is None:
+        return
+    groundings, model.grounding_cache = model.grounding_cache, {}
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            pickle.dump(model, f, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
+    finally:
+        model.grounding_cache = groundings

@@ -23,7 +23,7 @@ from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
 from .errors import PDDLError, TeriyakiError, line_of
-from .parsers import new_parser
+from .parsers import domain_cache_get, domain_cache_put, new_parser
 
 SUPPORTED_REQUIREMENTS = frozenset(
     {
@@ -241,7 +241,13 @@ def _parse(kind: type, text: str, file: str | None):
 
 def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
     file = str(file) if file is not None else None
-    return _convert_domain(_parse(DomainParser, _root_type_untyped(text), file), text, file)
+    cached = domain_cache_get(text)
+    if cached is not None:
+        cached.file = file
+        return cached
+    model = _convert_domain(_parse(DomainParser, _root_type_untyped(text), file), text, file)
+    domain_cache_put(text, model)
+    return model
 
 
 def _root_type_untyped(text: str) -> str:

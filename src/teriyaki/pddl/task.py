@@ -10,8 +10,10 @@ applied before adds (an atom both deleted and added ends up true).
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
+import gc
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -110,7 +112,8 @@ class Task:
         if shared is None:
             if len(domain.grounding_cache) >= 16:
                 domain.grounding_cache.clear()
-            shared = domain.grounding_cache[key] = _GroundActions(self)
+            with _gc_paused():  # grounding allocates ~10^5 objects, none of them cyclic garbage: the
+                shared = domain.grounding_cache[key] = _GroundActions(self)  # collector's passes cost 1/3
         self.actions: list[GroundAction] = shared.actions
         self.action_index = shared.action_index
         self._generator = shared.generator
@@ -229,6 +232,17 @@ class Task:
 
     def goal_unsatisfied(self, state: int) -> list[str]:
         return self.unsatisfied(self.problem.goal, {}, state)
+
+
+@contextlib.contextmanager
+def _gc_paused() -> Iterator[None]:
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def _intern(atoms: list[tuple[str, ...]], index: dict[tuple[str, ...], int], atom: tuple[str, ...]) -> int:

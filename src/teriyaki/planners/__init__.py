@@ -12,7 +12,12 @@ from ..pddl import Task
 from .base import Deadline, NoPlan, PlannerTimeout, SearchResult
 from .bfs import bfs
 from .gbfs import gbfs
-from .lazy import lazy_ff
+
+
+def _ff(task: Task, state: int | None = None, time_limit: float | None = None, **kw) -> SearchResult:
+    from .lazy import lazy_ff  # numpy (~0.1 s to import): only when ff is used, not on every cold start
+
+    return lazy_ff(task, state, time_limit, **kw)
 
 
 def _fd(task: Task, state: int | None = None, time_limit: float | None = None, optimal: bool = False) -> SearchResult:
@@ -27,7 +32,7 @@ def _fd_opt(task: Task, state: int | None = None, time_limit: float | None = Non
     return _fd(task, state, time_limit, optimal=True)
 
 
-PLANNERS: dict[str, Callable[..., SearchResult]] = {"bfs": bfs, "gbfs": gbfs, "ff": lazy_ff, "fd": _fd,
+PLANNERS: dict[str, Callable[..., SearchResult]] = {"bfs": bfs, "gbfs": gbfs, "ff": _ff, "fd": _fd,
                                                    "fd-opt": _fd_opt}
 
-__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerTimeout", "SearchResult", "bfs", "gbfs", "lazy_ff"]
+__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerTimeout", "SearchResult", "bfs", "gbfs"]
