@@ -61,6 +61,8 @@ def test_cache_off(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 def test_domain_cache_round_trip_and_corruption(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from dataclasses import replace
+
     from teriyaki.pddl import load_domain_text
 
     monkeypatch.setenv("TERIYAKI_CACHE_DIR", str(tmp_path))
@@ -68,8 +70,8 @@ def test_domain_cache_round_trip_and_corruption(tmp_path: Path, monkeypatch: pyt
     first = load_domain_text(text, "a.pddl")
     (pickled,) = tmp_path.glob("domain-*.pickle")
     second = load_domain_text(text, "b.pddl")  # from the cache: same model, the caller's file name
-    assert second == first and second.file == "b.pddl" and second is not first
+    assert replace(second, file="a.pddl") == first and second.file == "b.pddl" and second is not first
     pickled.write_bytes(b"\x80\x05broken")
-    assert load_domain_text(text, "c.pddl") == first  # parsed again, and cached anew
+    assert replace(load_domain_text(text, "c.pddl"), file="a.pddl") == first  # parsed again, cached anew
     monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
-    assert load_domain_text(text) == first
+    assert replace(load_domain_text(text), file="a.pddl") == first
