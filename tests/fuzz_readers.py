@@ -23,6 +23,7 @@ from pathlib import Path
 sys.setrecursionlimit(10_000)  # a deep nest must fail by rule, not by the interpreter's small default
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent / "src"))
+os.environ["TERIYAKI_CACHE_DIR"] = "off"  # thousands of mutated domains: none of them worth caching
 
 from teriyaki.domains import resolve_domain  # noqa: E402
 from teriyaki.pddl import Task, TeriyakiError  # noqa: E402

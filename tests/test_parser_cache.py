@@ -75,3 +75,14 @@ def test_domain_cache_round_trip_and_corruption(tmp_path: Path, monkeypatch: pyt
     assert replace(load_domain_text(text, "c.pddl"), file="a.pddl") == first  # parsed again, cached anew
     monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
     assert replace(load_domain_text(text), file="a.pddl") == first
+
+
+def test_domain_cache_is_bounded(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from teriyaki.pddl import load_domain_text
+    from teriyaki.pddl.parsers import MAX_DOMAINS
+
+    monkeypatch.setenv("TERIYAKI_CACHE_DIR", str(tmp_path))
+    text = (REFERENCE / "domains" / "joint_bar_no_macro.pddl").read_text()
+    for i in range(MAX_DOMAINS + 5):  # distinct texts (a comment differs)
+        load_domain_text(f"; variant {i}\n" + text)
+    assert len(list(tmp_path.glob("domain-*.pickle"))) == MAX_DOMAINS

@@ -77,11 +77,21 @@ def domain_cache_get(text: str):
         return None
 
 
+MAX_DOMAINS = 64  # cached domains kept; the least recently written go first
+
+
 def domain_cache_put(text: str, model) -> None:
-    """Write atomically (temp file, then rename), without the in-memory grounding cache."""
+    """Write atomically (temp file, then rename), without the in-memory grounding cache; keep at most
+    MAX_DOMAINS files (a fuzzer or a stream of generated domains must not fill the disk)."""
     path = _domain_cache_file(text)
     if path is None:
         return
+    try:
+        old = sorted(path.parent.glob("domain-*.pickle"), key=lambda f: f.stat().st_mtime)
+        for f in old[: max(0, len(old) - MAX_DOMAINS + 1)]:
+            f.unlink(missing_ok=True)
+    except OSError:
+        pass
     groundings, model.grounding_cache = model.grounding_cache, {}
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
