@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import queue
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..pddl import Task
@@ -58,12 +59,17 @@ class Episode:
         self.faults[kind] = self.faults.get(kind, 0) + 1
 
 
+OnEvent = Callable[[dict], None]  # for watching the monitor (the web page): plan-start, produced, check, ...
+
+
 def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max_actions: int = 200,
                 max_replans: int = 100, cold: bool = False, planner_timeout: float = 60.0,
-                max_planner_faults: int = 5, max_faults: int = 100) -> Episode:
+                max_planner_faults: int = 5, max_faults: int = 100, on_event: OnEvent | None = None) -> Episode:
     if mode not in MODES:
         raise ValueError(f"unknown mode {mode!r}; choose one of {MODES}")
+    emit = on_event or _ignore
     ep = Episode()
+    finished = "start"
     seen: set[tuple] = set()
     planner_faults = 0  # in a row
     while True:
@@ -93,9 +99,10 @@ def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max
             break
         if ep.waits:
             ep.replans += 1
+        emit({"type": "plan-start", "reason": finished, "replans": ep.replans})
         try:
             finished = _execute_plan(current, executor, planner, mode, ep, goal, max_actions, cold, state,
-                                     planner_timeout)
+                                     planner_timeout, emit)
         except SensorUnreliable:
             ep.failure = "sensor-unreliable"
             break
@@ -132,8 +139,9 @@ def sense(executor: Executor, ep: Episode) -> int:
 
 
 def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episode, goal, max_actions: int,
-                  cold: bool, state: int, planner_timeout: float) -> str:
+                  cold: bool, state: int, planner_timeout: float, emit: OnEvent | None = None) -> str:
     """Run one (re)plan until it is used up or invalidated. Returns why it ended."""
+    emit = emit or _ignore
     buffer: queue.Queue = queue.Queue()
     t_real, t_clock = time.perf_counter(), executor.now
     try:
@@ -141,6 +149,8 @@ def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episod
     except Exception:  # noqa: BLE001 -- a planner that cannot even start is a planner fault
         ep.fault("planner-error")
         return "planner-error"
+    if emit is not _ignore:
+        stream = _Announced(stream, emit, t_real)
     producer = Producer(stream, buffer)
     first = True
     try:
@@ -180,11 +190,15 @@ def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episod
                 executor.wait(gap)
             if first:
                 ep.waits.append(item.at - t_real)
+                emit({"type": "first-action", "wait_s": item.at - t_real})
                 first = False
             # --- the monitor's two checks, on the latest trusted observation
-            if executor.goal() != goal:
+            goal_changed = executor.goal() != goal
+            applicable = not goal_changed and task.is_applicable(sense(executor, ep), item.action)
+            emit({"type": "check", "action": str(item.action), "goal_changed": goal_changed, "applicable": applicable})
+            if goal_changed:
                 return "goal-changed"
-            if not task.is_applicable(sense(executor, ep), item.action):
+            if not applicable:
                 return "precondition-failed"
             ep.actions += 1
             try:
@@ -201,6 +215,25 @@ def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episod
                 return "action-limit"
     finally:
         producer.cancel()
+
+
+def _ignore(event: dict) -> None:
+    pass
+
+
+class _Announced:
+    """A plan stream that reports each action the moment the planner produces it."""
+
+    def __init__(self, stream, emit: OnEvent, t0: float) -> None:
+        self.stream, self.emit, self.t0 = stream, emit, t0
+
+    def cancel(self) -> None:
+        self.stream.cancel()
+
+    def __iter__(self):
+        for i, action in enumerate(self.stream):
+            self.emit({"type": "produced", "index": i, "action": str(action), "t": time.perf_counter() - self.t0})
+            yield action
 
 
 def _next(buffer: queue.Queue, timeout: float):

@@ -3,24 +3,30 @@ holds only its own stream; a client that disconnects cancels its plan at the nex
 
 from __future__ import annotations
 
+import asyncio
 import json
 import re
 import secrets
 import time
 import uuid
 from collections.abc import AsyncIterator
+from pathlib import Path
 from typing import Literal
 
 import anyio
-from fastapi import FastAPI, Request
-from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi.responses import JSONResponse, RedirectResponse, StreamingResponse
+from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, ValidationError
 
 from ..pddl import TeriyakiError
 from ..pddl.plan import ipc_line, parse_plan
 from ..pddl.validate import validate
+from .live import LiveSession
 from .registry import MODEL_PREFIX, Registry
 from .tasks import build_task, paper_prompt_task
+
+STATIC = Path(__file__).parent / "static"  # the web page: plain HTML, CSS and JavaScript, no build step
 
 _TOKEN = re.compile(r"[()]|[^\s()]+")
 
@@ -71,7 +77,7 @@ class CompletionRequest(BaseModel):
 
 def create_app(registry: Registry, api_key: str | None = None) -> FastAPI:
     app = FastAPI(title="teriyaki", summary="A learned, streaming PDDL planner")
-    counters = {"active_streams": 0, "streams": 0, "cancelled": 0, "requests": 0}
+    counters = {"active_streams": 0, "streams": 0, "cancelled": 0, "requests": 0, "live_sessions": 0}
     limits = registry.limits
 
     @app.exception_handler(HTTPFailure)
@@ -81,7 +87,7 @@ def create_app(registry: Registry, api_key: str | None = None) -> FastAPI:
     @app.middleware("http")
     async def _guard(request: Request, call_next):
         """API key and request size, before any route reads the body."""
-        if api_key is not None and request.url.path != "/healthz":
+        if api_key is not None and request.url.path != "/healthz" and not request.url.path.startswith("/ui"):
             given = request.headers.get("x-api-key") or request.headers.get("authorization", "").removeprefix(
                 "Bearer ").strip()
             if not given or not secrets.compare_digest(given.encode(), api_key.encode()):
@@ -227,6 +233,58 @@ def create_app(registry: Registry, api_key: str | None = None) -> FastAPI:
             yield "data: [DONE]\n\n"
 
         return StreamingResponse(events(), media_type="text/event-stream")
+
+    @app.get("/")
+    async def root() -> RedirectResponse:
+        return RedirectResponse("/ui/")
+
+    app.mount("/ui", StaticFiles(directory=STATIC, html=True), name="ui")
+
+    @app.websocket("/v1/live")
+    async def live(ws: WebSocket) -> None:
+        """One page, one session: events out as JSON messages, commands in (see `live.py`)."""
+        if api_key is not None:
+            given = ws.query_params.get("key") or ws.headers.get("x-api-key") or ""
+            if not secrets.compare_digest(given.encode(), api_key.encode()):
+                await ws.close(code=1008, reason="missing or wrong API key (?key=KEY)")
+                return
+        await ws.accept()
+        loop = asyncio.get_running_loop()
+        outbox: asyncio.Queue = asyncio.Queue()
+
+        def send(event: dict) -> None:  # called from the monitor's threads
+            loop.call_soon_threadsafe(outbox.put_nowait, event)
+
+        q = ws.query_params
+        try:
+            session = LiveSession(registry, send, domain=q.get("domain", "joint_bar_macro"),
+                                  planner=q.get("planner", "model"), mode=q.get("mode", "spem"),
+                                  speed=float(q.get("speed", 1.0)), seed=int(q["seed"]) if "seed" in q else None)
+            await anyio.to_thread.run_sync(session.start)
+        except (TeriyakiError, ValueError) as e:
+            await ws.send_json({"type": "error", "message": str(e)})
+            await ws.close(code=1008)
+            return
+        counters["live_sessions"] += 1
+
+        async def pump() -> None:
+            while True:
+                await ws.send_json(await outbox.get())
+
+        pumping = asyncio.create_task(pump())
+        try:
+            while True:
+                message = await ws.receive_json()
+                try:
+                    await anyio.to_thread.run_sync(session.command, message)
+                except (TeriyakiError, KeyError, ValueError, TypeError) as e:
+                    send({"type": "error", "message": f"{message.get('cmd', '?')}: {e}"})
+        except (WebSocketDisconnect, RuntimeError):
+            pass  # the page closed (or the connection broke): end its session
+        finally:
+            pumping.cancel()
+            await anyio.to_thread.run_sync(session.close)
+            counters["live_sessions"] -= 1
 
     return app
 

@@ -1,0 +1,196 @@
+"""One live session per web page: SPEM drives a real-time world while the page watches and disturbs it.
+
+The monitor runs in a thread (`spem.run_episode` on a `LiveWorld`); everything it does, and every change
+of the world, becomes an event for the page (`send`); the page's commands (turn a joint, set a goal,
+change the speed, restart with another planner or mode) arrive through `command`. After an episode
+reaches its goal the session waits for the next goal or disturbance and runs the next episode, until
+the page goes away (`close`).
+"""
+
+from __future__ import annotations
+
+import random
+import re
+import threading
+import time
+from collections.abc import Callable
+
+from ..domains import is_joint_bar, resolve_domain
+from ..domains.blocksworld import generate as blocksworld_problems
+from ..domains.joint_bar import generate_texts
+from ..execution.live import LiveWorld, Stopped
+from ..execution.simulated import Durations
+from ..execution.spem import MODES, run_episode
+from ..pddl import Task, TeriyakiError, load_problem_text
+from .registry import Registry
+
+PLANNERS = ("model", "bfs", "gbfs", "ff")
+DOMAINS = ("joint_bar_macro", "joint_bar_no_macro", "blocksworld")
+
+
+class LiveSession:
+    def __init__(self, registry: Registry, send: Callable[[dict], None], domain: str = "joint_bar_macro",
+                 planner: str = "model", mode: str = "spem", speed: float = 1.0, seed: int | None = None,
+                 action_seconds: float = 1.0) -> None:
+        if domain not in DOMAINS:
+            raise TeriyakiError(f"domain {domain!r}: the page knows {', '.join(DOMAINS)}")
+        self.registry, self.send, self.domain_name = registry, send, domain
+        self.rng = random.Random(seed if seed is not None else time.time_ns())
+        self.domain = resolve_domain(domain)
+        self.task = Task(self.domain, load_problem_text(self._problem_text(), self.domain, "live problem"))
+        self.joint_bar = is_joint_bar(self.domain)
+        self.speed, self.action_seconds = speed, action_seconds
+        self.planner_name, self.mode = planner, mode
+        self._check_choice(planner, mode)
+        self.world = self._new_world(frozenset(self.task.facts(self.task.goal.pos)), self.task.init)
+        self._changed = threading.Event()
+        self._restart = False
+        self._thread: threading.Thread | None = None
+
+    # ------------------------------------------------------------ the page's view
+    def layout(self) -> dict:
+        """What the page needs once: the chain of links and joints, the angles, the goal's choices."""
+        out: dict = {"type": "layout", "domain": self.domain_name, "planners": list(PLANNERS), "modes": list(MODES),
+                     "planner": self.planner_name, "mode": self.mode, "speed": self.speed}
+        if self.joint_bar:
+            objects = self.task.objects
+            out["links"] = sorted((o for o, t in objects.items() if t == "link"), key=_number)
+            out["joints"] = sorted((o for o, t in objects.items() if t == "joint"), key=_number)
+            out["grippers"] = sorted(o for o, t in objects.items() if t == "gripper")
+            out["angles"] = sorted((o for o, t in objects.items() if t == "angle"), key=_number)
+        return out
+
+    def snapshot(self, why: str) -> dict:
+        world = self.world
+        facts = self.task.facts(world.observe())
+        out = {"type": "state", "why": why, "t": round(world.now, 3), "facts": [_show(f) for f in facts],
+               "goal": sorted(_show(f) for f in world.goal()),
+               "executing": str(world.executing) if world.executing is not None else None,
+               "disturbances": world.disturbances, "goal_changes": world.goal_changes,
+               "inapplicable_dispatched": world.inapplicable_dispatched}
+        if self.joint_bar:
+            out["angles"] = {f[2]: _number(f[1]) for f in facts if f[0] == "angle_joint"}
+            out["grasp"] = {f[1]: f[2] for f in facts if f[0] == "grasp"}
+            out["goal_angles"] = {f[2]: _number(f[1]) for f in world.goal() if f[0] == "angle_joint"}
+        return out
+
+    # ------------------------------------------------------------ running
+    def start(self) -> None:
+        self.send(self.layout())
+        self.send(self.snapshot("start"))
+        self._thread = threading.Thread(target=self._loop, name="teriyaki-live", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        self.world.stop()
+        self._changed.set()
+        if self._thread is not None:
+            self._thread.join(timeout=10)
+
+    @property
+    def closed(self) -> bool:
+        return self.world.stopped and (self._thread is None or not self._thread.is_alive())
+
+    def _loop(self) -> None:
+        try:
+            while not self.world.stopped:
+                self._changed.clear()
+                planner = self._planner()
+                self.send({"type": "episode-start", "planner": self.planner_name, "mode": self.mode})
+                ep = run_episode(self.task, self.world, planner, self.mode, on_event=self.send)
+                self.send({"type": "episode", "success": ep.success, "failure": ep.failure, "replans": ep.replans,
+                           "waits": [round(w, 4) for w in ep.waits], "actions": ep.actions,
+                           "inapplicable_dispatched": ep.inapplicable_dispatched, "faults": ep.faults})
+                self.send(self.snapshot("episode-end"))
+                while not self.world.stopped and not self._changed.wait(0.1):
+                    pass  # idle at the goal until the person changes something
+        except Stopped:
+            pass
+        except Exception as e:  # noqa: BLE001 (the page hears of it; the server goes on)
+            self.send({"type": "error", "message": f"{type(e).__name__}: {e}"})
+
+    def _planner(self):
+        if self.planner_name != "model":
+            return self.planner_name
+        key, domain = self.domain_name, self.domain
+        return self.registry.planner(key, domain, None)
+
+    # ------------------------------------------------------------ the page's commands
+    def command(self, msg: dict) -> None:
+        cmd = msg.get("cmd")
+        if cmd == "set-angle" and self.joint_bar:
+            joint, angle = str(msg["joint"]), f"angle{int(msg['angle']) % 360}"
+            if joint not in self.task.objects or angle not in self.task.objects:
+                raise TeriyakiError(f"set-angle: unknown joint {joint} or angle {angle}")
+            old = [f for f in self.task.facts(self.world.observe()) if f[0] == "angle_joint" and f[2] == joint]
+            self.world.set_facts(old, [("angle_joint", angle, joint)])
+        elif cmd == "goal" and self.joint_bar:
+            angles = {str(j): f"angle{int(a) % 360}" for j, a in dict(msg["angles"]).items()}
+            if not set(angles) <= set(self.layout()["joints"]):
+                raise TeriyakiError(f"goal: unknown joints {sorted(set(angles) - set(self.layout()['joints']))}")
+            self.world.set_goal(frozenset(("angle_joint", a, j) for j, a in angles.items()))
+        elif cmd == "random-goal":
+            self.world.set_goal(self._random_goal())
+        elif cmd == "disturb":
+            self._random_disturbance()
+        elif cmd == "speed":
+            self.world.speed = self.speed = max(0.05, min(50.0, float(msg["value"])))
+        elif cmd == "restart":
+            planner, mode = str(msg.get("planner", self.planner_name)), str(msg.get("mode", self.mode))
+            self._check_choice(planner, mode)
+            self.close()
+            self.planner_name, self.mode = planner, mode
+            self.world = self._new_world(self.world.goal(), self.world.observe())
+            self.start()
+            return
+        else:
+            raise TeriyakiError(f"unknown command {cmd!r}")
+        self._changed.set()
+        self.send(self.snapshot(cmd))
+
+    # ------------------------------------------------------------ helpers
+    def _new_world(self, goal: frozenset, state: int) -> LiveWorld:
+        world = LiveWorld(self.task, goal, lambda why: self.send(self.snapshot(why)),
+                          Durations(default=self.action_seconds), self.speed)
+        world.state = state
+        return world
+
+    def _check_choice(self, planner: str, mode: str) -> None:
+        if planner not in PLANNERS or mode not in MODES:
+            raise TeriyakiError(f"planner {planner!r} / mode {mode!r}: choose from {PLANNERS} / {MODES}")
+
+    def _problem_text(self) -> str:
+        seed = self.rng.randrange(10**6)
+        if is_joint_bar(self.domain):
+            return generate_texts(1, seed)[0]
+        return blocksworld_problems(1, seed, min_blocks=5, max_blocks=7)[0]
+
+    def _random_goal(self) -> frozenset:
+        """The goal's predicates as they hold some random actions away (reachable by construction)."""
+        if self.joint_bar:
+            joints = self.layout()["joints"]
+            pool = [a for a in self.layout()["angles"] if _number(a) >= 270 or _number(a) == 0]  # [-90, 0] deg
+            return frozenset(("angle_joint", self.rng.choice(pool), j) for j in joints)
+        predicates = {f[0] for f in self.world.goal()}
+        state = self.world.observe()
+        for _ in range(12):
+            actions = self.task.applicable_actions(state)
+            state = self.task.apply(state, self.rng.choice(actions)) if actions else state
+        return frozenset(f for f in self.task.facts(state) if f[0] in predicates) or self.world.goal()
+
+    def _random_disturbance(self) -> None:
+        state = self.world.observe()
+        actions = self.task.applicable_actions(state)
+        if actions:
+            after = self.task.apply(state, self.rng.choice(actions))
+            self.world.set_facts([f for f in self.task.facts(state) if f not in set(self.task.facts(after))],
+                                 [f for f in self.task.facts(after) if f not in set(self.task.facts(state))])
+
+
+def _number(name: str) -> int:
+    m = re.search(r"(\d+)$", name)
+    return int(m.group(1)) if m else 0
+
+
+def _show(f: tuple[str, ...]) -> str:
+    return "(" + " ".join(f) + ")"
