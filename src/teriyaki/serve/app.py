@@ -259,7 +259,8 @@ def create_app(registry: Registry, api_key: str | None = None) -> FastAPI:
         try:
             session = LiveSession(registry, send, domain=q.get("domain", "joint_bar_macro"),
                                   planner=q.get("planner", "model"), mode=q.get("mode", "spem"),
-                                  speed=float(q.get("speed", 1.0)), seed=int(q["seed"]) if "seed" in q else None)
+                                  speed=float(q.get("speed", 1.0)), seed=int(q["seed"]) if "seed" in q else None,
+                                  links=int(q.get("links", 4)))
             await anyio.to_thread.run_sync(session.start)
         except (TeriyakiError, ValueError) as e:
             await ws.send_json({"type": "error", "message": str(e)})

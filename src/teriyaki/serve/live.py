@@ -31,10 +31,12 @@ DOMAINS = ("joint_bar_macro", "joint_bar_no_macro", "blocksworld")
 class LiveSession:
     def __init__(self, registry: Registry, send: Callable[[dict], None], domain: str = "joint_bar_macro",
                  planner: str = "model", mode: str = "spem", speed: float = 1.0, seed: int | None = None,
-                 action_seconds: float = 1.0) -> None:
+                 action_seconds: float = 1.0, links: int = 4) -> None:
         if domain not in DOMAINS:
             raise TeriyakiError(f"domain {domain!r}: the page knows {', '.join(DOMAINS)}")
-        self.registry, self.send, self.domain_name = registry, send, domain
+        if not 2 <= links <= 12:
+            raise TeriyakiError(f"links {links}: 2 to 12")
+        self.registry, self.send, self.domain_name, self.links = registry, send, domain, links
         self.rng = random.Random(seed if seed is not None else time.time_ns())
         self.domain = resolve_domain(domain)
         self.task = Task(self.domain, load_problem_text(self._problem_text(), self.domain, "live problem"))
@@ -161,8 +163,8 @@ class LiveSession:
 
     def _problem_text(self) -> str:
         seed = self.rng.randrange(10**6)
-        if is_joint_bar(self.domain):
-            return generate_texts(1, seed)[0]
+        if is_joint_bar(self.domain):  # other than 4 links, the relational model plans (the router picks it)
+            return generate_texts(1, seed, links=self.links)[0]
         return blocksworld_problems(1, seed, min_blocks=5, max_blocks=7)[0]
 
     def _random_goal(self) -> frozenset:

@@ -10,7 +10,7 @@ let plan = [], executed = 0, buffer = [], episodes = 0, replans = 0, actions = 0
 
 function connect() {
   const q = new URLSearchParams();
-  for (const k of ["domain", "planner", "mode", "speed", "seed", "key"]) if (params.get(k)) q.set(k, params.get(k));
+  for (const k of ["domain", "planner", "mode", "speed", "seed", "links", "key"]) if (params.get(k)) q.set(k, params.get(k));
   ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/v1/live?${q}`);
   ws.onopen = () => setStatus("connected", "ok");
   ws.onclose = (e) => setStatus(`closed ${e.reason || ""}`.trim(), "bad");
