@@ -17,7 +17,7 @@ httpx = pytest.importorskip("httpx")
 pytest.importorskip("fastapi")
 pytest.importorskip("uvicorn")
 
-from conftest import REFERENCE  # noqa: E402
+from conftest import REFERENCE, free_port, start_server  # noqa: E402
 
 from teriyaki.data.formats import paper_prompt  # noqa: E402
 from teriyaki.domains import resolve_domain  # noqa: E402
@@ -30,31 +30,6 @@ from teriyaki.serve.tasks import goal_facts  # noqa: E402
 KEY = "test-key-0123"
 PROBLEMS = sorted((REFERENCE / "test" / "problems").glob("*.pddl"))
 HEADERS = {"Authorization": f"Bearer {KEY}"}
-
-
-def free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def start_server(*extra: str) -> tuple[subprocess.Popen, str]:
-    port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "teriyaki.cli", "serve", "--port", str(port), *extra],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 120
-    while True:
-        try:
-            if httpx.get(url + "/healthz", timeout=2).status_code == 200:
-                return proc, url
-        except httpx.TransportError:
-            pass
-        assert proc.poll() is None, proc.stderr.read()
-        assert time.time() < deadline, "the server did not start"
-        time.sleep(0.2)
 
 
 @pytest.fixture(scope="module")

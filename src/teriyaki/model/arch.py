@@ -1,4 +1,5 @@
-"""Which family a model folder or file holds, read without importing torch (the CLI's cold start)."""
+"""Which family a model folder or file holds, and the checks both sequence-model loaders (torch and numpy)
+share; nothing here imports torch (the CLI's cold start)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,19 @@ from ..pddl import TeriyakiError
 
 ARCH = "relational"
 CONFIG = "config.json"
+SEQUENCE_FILES = ("model.safetensors", CONFIG, "vocab.json")
+
+
+def require_files(path: Path, names: tuple[str, ...] = SEQUENCE_FILES) -> None:
+    for name in names:
+        if not (path / name).exists():
+            raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
+
+
+def unloadable(path: Path, e: BaseException) -> TeriyakiError:
+    """The one-line error for a model whose files exist but do not load (any reason: a bad file)."""
+    first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+    return TeriyakiError(f"{path}: not a loadable teriyaki model ({first})")
 
 
 def checkpoint_arch(path: str | Path) -> str:

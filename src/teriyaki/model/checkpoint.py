@@ -11,7 +11,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from ..atomic import atomic_write_json
-from ..pddl import TeriyakiError
+from .arch import require_files, unloadable
 from .gpt import GPT, GPTConfig
 from .tokenizer import Tokenizer
 
@@ -32,9 +32,7 @@ def save_checkpoint(path: str | Path, model: GPT, tok: Tokenizer, extra: dict | 
 
 def load_checkpoint(path: str | Path) -> tuple[GPT, Tokenizer, dict]:
     path = Path(path)
-    for name in (WEIGHTS, CONFIG, VOCAB):
-        if not (path / name).exists():
-            raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
+    require_files(path)
     try:
         meta = json.loads((path / CONFIG).read_text())
         model = GPT(GPTConfig(**meta["gpt"]))
@@ -42,8 +40,7 @@ def load_checkpoint(path: str | Path) -> tuple[GPT, Tokenizer, dict]:
         state["head.weight"] = state["wte.weight"]
         model.load_state_dict(state)
     except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise TeriyakiError(f"{path}: not a loadable teriyaki model ({first})") from None
+        raise unloadable(path, e) from None
     model.eval()
     return model, Tokenizer.load(path / VOCAB), meta
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..pddl import TeriyakiError
+from .arch import require_files, unloadable
 from .tokenizer import Tokenizer
 
 WEIGHTS, CONFIG, VOCAB = "model.safetensors", "config.json", "vocab.json"
@@ -87,9 +87,7 @@ def load_numpy_checkpoint(path: str | Path) -> tuple[NumpyGPT, Tokenizer, dict]:
     from safetensors.numpy import load_file  # noqa: PLC0415
 
     path = Path(path)
-    for name in (WEIGHTS, CONFIG, VOCAB):
-        if not (path / name).exists():
-            raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
+    require_files(path)
     try:
         meta = json.loads((path / CONFIG).read_text())
         model = NumpyGPT(meta["gpt"], load_file(path / WEIGHTS))
@@ -101,6 +99,5 @@ def load_numpy_checkpoint(path: str | Path) -> tuple[NumpyGPT, Tokenizer, dict]:
         if missing:
             raise ValueError(f"missing tensors {sorted(missing)[:3]}")
     except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise TeriyakiError(f"{path}: not a loadable teriyaki model ({first})") from None
+        raise unloadable(path, e) from None
     return model, Tokenizer.load(path / VOCAB), meta
