@@ -25,10 +25,10 @@ def test_report_table_and_figures(reference: Path, tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     rows = {row["solver"]: row for row in map(json.loads, r.stdout.splitlines())}
     assert rows["bfs (optimal)"]["optimality_ratio"] == 1.0 and rows["bfs (optimal)"]["problems"] == 3
-    assert rows["teriyaki model, masked (default)"]["valid_pct"] == 100.0  # valid by construction
+    assert rows["teriyaki model, state-fed, masked (default)"]["valid_pct"] == 100.0  # valid by construction
     assert rows["gbfs (g + 5 h)"]["optimality_ratio"] >= 1.0
     md = (out / "results.md").read_text()
-    assert "Teriyaki GPT-3 (paper, quoted) | 95.5" in md and "Probe (paper, quoted) | 98.6" in md
+    assert "Teriyaki GPT-3 (paper, open-loop, quoted) | 95.5" in md and "Probe (paper, quoted) | 98.6" in md
     for name in ("fig4_validity_vs_training_size.png", "fig5_plan_time.png", "fig6_first_action_vs_full_plan.png"):
         assert (out / name).stat().st_size > 1000 and f"]({name})" in md
     saved = json.loads((out / "results.json").read_text())

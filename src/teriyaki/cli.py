@@ -386,7 +386,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "in the paper's prompt format; each action is checked as it arrives")
     pl.add_argument("--base-url", help="with --backend openai: e.g. http://127.0.0.1:8000/v1")
     pl.add_argument("--api-key", help="with --backend openai (default: OPENAI_API_KEY)")
-    pl.add_argument("--no-mask", action="store_true", help="free generation, as in the paper")
+    pl.add_argument("--no-mask", action="store_true",
+                    help="free generation: no action mask (still state-fed, not the paper's open-loop setting)")
     pl.add_argument("--no-fallback", action="store_true", help="no symbolic completion if the model fails")
     pl.add_argument("--fallback", choices=["auto", "bfs", "gbfs", "ff"], default="auto",
                     help="symbolic completion planner (auto: bfs for sequence models, gbfs for relational ones)")

@@ -25,16 +25,17 @@ from .evaluate import Outcome, run_one, summarize
 
 DOMAINS = ("joint_bar_macro", "joint_bar_no_macro")
 PLANNERS = ("model", "model-free", "bfs", "gbfs", "fd")
-LABELS = {"model": "teriyaki model, masked (default)", "model-free": "teriyaki model, free (--no-mask --no-fallback)",
+LABELS = {"model": "teriyaki model, state-fed, masked (default)",
+          "model-free": "teriyaki model, state-fed, free (--no-mask --no-fallback)",
           "bfs": "bfs (optimal)", "gbfs": "gbfs (g + 5 h)", "fd": "Fast Downward lama-first"}
 
 # The paper's Table 2 on the same 1000 problems (../shared/reference/README.md), quoted, not measured here.
 QUOTED = [
-    {"solver": "Teriyaki GPT-3 (paper, quoted)", "domain": "joint_bar_macro", "valid_pct": 95.5, "mean_steps": 10.953,
-     "t_max_s": 54.32, "t_avg_s": 8.99, "t_std_s": 4.77},
+    {"solver": "Teriyaki GPT-3 (paper, open-loop, quoted)", "domain": "joint_bar_macro", "valid_pct": 95.5,
+     "mean_steps": 10.953, "t_max_s": 54.32, "t_avg_s": 8.99, "t_std_s": 4.77},
     {"solver": "Probe (paper, quoted)", "domain": "joint_bar_macro", "valid_pct": 98.6, "mean_steps": 11.111,
      "t_max_s": 36.71, "t_avg_s": 2.11, "t_std_s": 3.47},
-    {"solver": "Teriyaki GPT-3 (paper, quoted)", "domain": "joint_bar_no_macro", "valid_pct": 94.0,
+    {"solver": "Teriyaki GPT-3 (paper, open-loop, quoted)", "domain": "joint_bar_no_macro", "valid_pct": 94.0,
      "mean_steps": 19.158, "t_max_s": 54.71, "t_avg_s": 14.61, "t_std_s": 7.16},
     {"solver": "Probe (paper, quoted)", "domain": "joint_bar_no_macro", "valid_pct": 98.6, "mean_steps": 22.137,
      "t_max_s": 43.77, "t_avg_s": 2.79, "t_std_s": 3.30},
@@ -158,7 +159,11 @@ def _markdown(cfg: ReportConfig, rows: list[dict], quoted: list[dict], figures: 
              "planner after another on the same machine. `steps / optimal` is total steps over the total of bfs's "
              "optimal plans on the problems that planner solved (quoted rows: their mean steps over the exact "
              "optimum mean of all 1000 problems, 9.153 MACRO / 14.739 NO-MACRO). Times are per problem, wall clock, "
-             "one process; a symbolic planner's first action comes with its whole plan.", ""]
+             "one process; a symbolic planner's first action comes with its whole plan.", "",
+             "Setting: the teriyaki model rows are **state-fed** (the engine gives the model the current state "
+             "before each action, `:goal ... :state ... :plan`); the paper's GPT-3 was **open-loop** (it read the "
+             "problem once, fluent `:init` + `:goal`, and wrote the whole plan). Free decoding here is the "
+             "state-fed model without the action mask, not the paper's setting.", ""]
     for name in dict.fromkeys(r["domain"] for r in rows):
         lines += [f"## {_short(name)}", "", "| " + " | ".join(c for c, _ in COLUMNS) + " |",
                   "|" + "---|" * len(COLUMNS)]

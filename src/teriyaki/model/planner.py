@@ -4,8 +4,9 @@ Masked decoding (default): before each token the decoder asks the shared simulat
 are applicable in the current state (and do not return to a state already visited), and allows only
 tokens that continue one of them, so every emitted action is applicable by construction. Tokens that
 are the only possible continuation are not decided by the model; they are fed to it in one batch.
-Free decoding (`mask=False`) is the paper's setting: the model writes any token, and the plan is
-invalid as soon as a step is malformed or inapplicable.
+Free decoding (`mask=False`): the model writes any token, and the plan is invalid as soon as a step
+is malformed or inapplicable. Both modes are state-fed (the prompt of every step carries the engine's
+current state), which is not the paper's open-loop setting (the problem read once, the plan written whole).
 Fallback (default): if the model stops short of the goal, loops, or hits the step bound, a symbolic
 planner completes the plan from the current state.
 """
