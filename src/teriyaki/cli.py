@@ -48,6 +48,23 @@ def _generator_params(args: argparse.Namespace) -> dict:
     return params
 
 
+def _train_hf(args: argparse.Namespace) -> int:
+    try:
+        from .model.hf.train import HFTrainConfig, fine_tune
+    except ImportError as e:
+        raise TeriyakiError(f"--backend hf needs the hf extra: pip install -e '.[hf]' ({e.name} missing)") from None
+    if not args.base_model:
+        raise TeriyakiError("--backend hf needs --base-model DIR (a local causal language model folder)")
+    cfg = HFTrainConfig(base_model=Path(args.base_model), data=[Path(d) for d in args.data], out=Path(args.out),
+                        n=args.n, epochs=3.0 if args.epochs is None else args.epochs, lr=args.lr or 5e-5,
+                        batch_size=args.batch_size or 8, lora=args.lora, seed=args.seed, threads=args.threads)
+    metrics = fine_tune(cfg, progress=not args.quiet)
+    print(json.dumps({k: metrics[k] for k in ("pairs", "steps", "epoch_loss", "validation_loss_before",
+                                                "validation_loss_after", "seconds")}))
+    print(f"model written to {args.out}", file=sys.stderr)
+    return 0
+
+
 def _cmd_generate(args: argparse.Namespace) -> int:
     from .atomic import atomic_write_text
     from .domains.family import problem_source
@@ -109,6 +126,8 @@ def _cmd_dataset_build(args: argparse.Namespace) -> int:
 
 
 def _cmd_train(args: argparse.Namespace) -> int:
+    if args.backend == "hf":
+        return _train_hf(args)
     try:
         schedule = [int(x) for x in args.schedule.split(",")]
     except ValueError:
@@ -149,6 +168,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     task = Task.from_files(domain, args.problem)
     if args.backend == "openai":
         planner = _openai_planner(args, domain)
+    elif args.backend == "hf":
+        planner = _hf_planner(args, domain)
     else:
         kw = {"search": False} if args.no_search else {}
         planner = load_planner(args.domain, domain, args.model, mask=not args.no_mask,
@@ -191,6 +212,23 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     uvicorn.run(create_app(registry, key), host=args.host, port=args.port, log_level=args.log_level,
                 timeout_graceful_shutdown=5)
     return 0
+
+
+def _hf_planner(args: argparse.Namespace, domain):
+    from .domains import is_joint_bar
+
+    try:
+        from .model.hf.planner import HFPlanner
+    except ImportError as e:
+        raise TeriyakiError(f"--backend hf needs the hf extra: pip install -e '.[hf]' ({e.name} missing)") from None
+    if not args.model:
+        raise TeriyakiError("--backend hf needs --model DIR (a model folder made by `train --backend hf`)")
+    fallback = None if args.no_fallback else args.fallback
+    if fallback == "auto":
+        fallback = "bfs" if is_joint_bar(domain) else "ff"
+    return HFPlanner.load(args.model, mask=not args.no_mask, fallback=fallback, max_tokens=args.max_tokens,
+                          temperature=args.temperature, presence_penalty=args.presence_penalty,
+                          frequency_penalty=args.frequency_penalty, stop=args.stop)
 
 
 def _openai_planner(args: argparse.Namespace, domain):
@@ -373,6 +411,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "both domains)")
     t.add_argument("--mix-n", type=int, default=2000, help="how many --mix pairs (default 2000)")
     t.add_argument("--threads", type=int, help="torch CPU threads (default: all cores)")
+    t.add_argument("--backend", choices=["native", "hf"], default="native",
+                   help="hf: fine-tune a local Hugging Face causal LM (--base-model) on the paper's JSONL")
+    t.add_argument("--base-model", metavar="DIR", help="with --backend hf: the model folder to fine-tune")
+    t.add_argument("--lora", action="store_true", help="with --backend hf: LoRA adapters (peft), merged at the end")
+    t.add_argument("--n", type=int, help="with --backend hf: training pairs (default: all)")
     t.add_argument("--quiet", action="store_true")
     t.set_defaults(func=_cmd_train)
 
@@ -381,9 +424,15 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("problem")
     pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain); with "
                     "--backend openai the server's model name")
-    pl.add_argument("--backend", choices=["local", "openai"], default="local",
+    pl.add_argument("--backend", choices=["local", "openai", "hf"], default="local",
                     help="openai: stream from an OpenAI-compatible completions server (ours, vLLM, a hosted model) "
-                    "in the paper's prompt format; each action is checked as it arrives")
+                    "in the paper's prompt format; each action is checked as it arrives; hf: a local Hugging Face "
+                    "model (--model DIR), open-loop, masked unless --no-mask")
+    pl.add_argument("--temperature", type=float, default=0.0, help="with --backend hf (the paper: 0)")
+    pl.add_argument("--max-tokens", type=int, default=1024, help="with --backend hf")
+    pl.add_argument("--presence-penalty", type=float, default=0.0, help="with --backend hf (the paper: 0)")
+    pl.add_argument("--frequency-penalty", type=float, default=0.0, help="with --backend hf (the paper: 0)")
+    pl.add_argument("--stop", default="END", help="with --backend hf: stop sequence (the paper: END)")
     pl.add_argument("--base-url", help="with --backend openai: e.g. http://127.0.0.1:8000/v1")
     pl.add_argument("--api-key", help="with --backend openai (default: OPENAI_API_KEY)")
     pl.add_argument("--no-mask", action="store_true",
