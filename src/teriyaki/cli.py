@@ -152,7 +152,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
                       init=Path(args.init) if args.init else None, epochs=5.0 if args.epochs is None else args.epochs,
                       seed=args.seed, batch_size=args.batch_size or 128, lr=args.lr or 3e-3, n_layer=args.layers,
                       n_embd=args.embd, n_head=args.heads, eval_n=args.eval_n, mix=Path(args.mix) if args.mix else None,
-                      mix_n=args.mix_n, threads=args.threads)
+                      mix_n=args.mix_n, threads=args.threads, setting="open-loop" if args.open_loop else "state-fed")
     train(cfg, progress=not args.quiet)
     print(f"model written to {args.out} (metrics.csv, validity.png, snapshots/)", file=sys.stderr)
     return 0
@@ -173,7 +173,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     else:
         kw = {"search": False} if args.no_search else {}
         planner = load_planner(args.domain, domain, args.model, mask=not args.no_mask,
-                               fallback=None if args.no_fallback else args.fallback, max_steps=args.max_steps, **kw)
+                               fallback=None if args.no_fallback else args.fallback, max_steps=args.max_steps,
+                               open_loop=args.open_loop, **kw)
     stream = planner.plan(task)
     for i, action in enumerate(stream):
         print(ipc_line(i, action), flush=True)
@@ -276,7 +277,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     summary = evaluate(args.domain, args.problems, args.planner, args.model, args.out, args.limit,
                        mask=not args.no_mask, fallback=not args.no_fallback, optimal=not args.no_optimal,
                        progress=not args.quiet, data=args.data, split=args.split, fallback_planner=args.fallback,
-                       time_limit=args.timeout)
+                       time_limit=args.timeout, open_loop=args.open_loop)
     print(json.dumps(summary))
     print(markdown_table([summary]), file=sys.stderr)
     return 0
@@ -294,7 +295,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if planner_name == "model":
             from .model.shipped import load_planner
 
-            planner = load_planner(args.domain, resolve_domain(args.domain), args.model, fallback=args.fallback)
+            planner = load_planner(args.domain, resolve_domain(args.domain), args.model, fallback=args.fallback,
+                                   open_loop=args.open_loop)
         label = f"{planner_name} ({mode}{', cold' if args.cold_cache and planner_name != 'model' else ''})"
         episodes = simulate(args.domain, args.episodes, planner, mode, args.disturbance_rate, args.goal_change_rate,
                             args.seed, Durations(default=args.action_seconds), progress=not args.quiet,
@@ -411,6 +413,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "both domains)")
     t.add_argument("--mix-n", type=int, default=2000, help="how many --mix pairs (default 2000)")
     t.add_argument("--threads", type=int, help="torch CPU threads (default: all cores)")
+    t.add_argument("--open-loop", action="store_true", help="sequence: the paper's setting, one sample per plan "
+                   "(the problem -> the whole plan); default: state-fed, one sample per step")
     t.add_argument("--backend", choices=["native", "hf"], default="native",
                    help="hf: fine-tune a local Hugging Face causal LM (--base-model) on the paper's JSONL")
     t.add_argument("--base-model", metavar="DIR", help="with --backend hf: the model folder to fine-tune")
@@ -424,6 +428,8 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("problem")
     pl.add_argument("--model", help="model folder (default: the shipped model of a built-in domain); with "
                     "--backend openai the server's model name")
+    pl.add_argument("--open-loop", action="store_true", help="the shipped open-loop model: the paper's setting "
+                    "(reads the problem once, writes the whole plan; default: the state-fed model)")
     pl.add_argument("--backend", choices=["local", "openai", "hf"], default="local",
                     help="openai: stream from an OpenAI-compatible completions server (ours, vLLM, a hosted model) "
                     "in the paper's prompt format; each action is checked as it arrives; hf: a local Hugging Face "
@@ -449,6 +455,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="validity, steps, optimality gap and timings on a folder of problems")
     e.add_argument("--domain", required=True)
+    e.add_argument("--open-loop", action="store_true", help="the shipped open-loop model (the paper's setting)")
     e.add_argument("--problems", help="a folder of problem files")
     e.add_argument("--data", help="a data set folder: evaluate one split, teacher plans as the reference")
     e.add_argument("--split", default="test", help="with --data (default: test)")
@@ -468,6 +475,7 @@ def build_parser() -> argparse.ArgumentParser:
     sm = sub.add_parser("simulate", help="SPEM vs sense-plan-act on a simulated, disturbed world (articulated "
                         "object for joint_bar)")
     sm.add_argument("--domain", required=True, help="built-in family or a domain file with --generator")
+    sm.add_argument("--open-loop", action="store_true", help="the shipped open-loop model (the paper's setting)")
     _add_source_arguments(sm)
     sm.add_argument("--episodes", type=int, default=100)
     sm.add_argument("--planner", nargs="+", choices=["model", "bfs", "gbfs", "ff", "fd", "fd-opt"], default=["model"],
@@ -493,7 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default="docs", help="folder for results.md, results.json and the figures")
     r.add_argument("--domain", nargs="+", default=["joint_bar_macro", "joint_bar_no_macro"])
     r.add_argument("--planner", nargs="+", default=["model", "model-free", "bfs", "gbfs", "fd"],
-                   choices=["model", "model-free", "bfs", "gbfs", "fd"])
+                   choices=["model", "model-free", "open-loop", "open-loop-free", "bfs", "gbfs", "fd"],
+                   help="open-loop, open-loop-free: the shipped open-loop models (the paper's setting)")
     r.add_argument("--model", action="append", default=[], metavar="DOMAIN=DIR",
                    help="model for a domain (default: the shipped one)")
     r.add_argument("--curve", action="append", default=[], metavar="LABEL=METRICS.CSV",

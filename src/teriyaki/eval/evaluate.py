@@ -123,7 +123,8 @@ OPTIMAL_TEACHERS = ("bfs", "fd-opt")
 def evaluate(domain_spec: str, problems_dir: str | Path | None, planner: str, model_path: str | None = None,
              out: str | Path | None = None, limit: int | None = None, mask: bool = True, fallback: bool = True,
              optimal: bool = True, progress: bool = True, time_limit: float | None = 60.0,
-             data: str | Path | None = None, split: str = "test", fallback_planner: str = "auto") -> dict:
+             data: str | Path | None = None, split: str = "test", fallback_planner: str = "auto",
+             open_loop: bool = False) -> dict:
     """Table 2 metrics of one planner. Reference lengths: a data set's teacher plans when `data` is given,
     else bfs's optimum (`optimal=False` skips them)."""
     from ..domains import resolve_domain  # noqa: PLC0415
@@ -136,7 +137,7 @@ def evaluate(domain_spec: str, problems_dir: str | Path | None, planner: str, mo
         from ..model.shipped import load_planner  # noqa: PLC0415
 
         neural = load_planner(domain_spec, domain, model_path, mask=mask,
-                              fallback=fallback_planner if fallback else None)
+                              fallback=fallback_planner if fallback else None, open_loop=open_loop)
     outcomes = []
     for f in tqdm(files, desc=f"evaluate {planner}", disable=not progress, file=sys.stderr):
         task = Task.from_files(domain, f)
@@ -147,8 +148,9 @@ def evaluate(domain_spec: str, problems_dir: str | Path | None, planner: str, mo
             best = PLANNERS["bfs"](task).plan
             o.optimal = len(best) if best is not None else None
         outcomes.append(o)
-    label = planner if planner != "model" else ("model" + ("" if mask else " --no-mask")
-                                                + ("" if fallback else " --no-fallback"))
+    flags = "".join(f for f, on in ((" --open-loop", open_loop), (" --no-mask", not mask),
+                                     (" --no-fallback", not fallback)) if on)
+    label = planner if planner != "model" else "model" + flags
     summary = summarize(outcomes, label, str(domain_spec))
     summary["reference"] = (f"teacher {teacher}" + (" (optimal)" if teacher in OPTIMAL_TEACHERS else "")
                             if data is not None else ("bfs (optimal)" if optimal else None))

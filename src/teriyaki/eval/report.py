@@ -25,9 +25,12 @@ from .evaluate import Outcome, run_one, summarize
 
 DOMAINS = ("joint_bar_macro", "joint_bar_no_macro")
 PLANNERS = ("model", "model-free", "bfs", "gbfs", "fd")
+OPEN_LOOP = ("open-loop", "open-loop-free")  # the shipped open-loop models (the paper's setting), on request
+CHOICES = PLANNERS + OPEN_LOOP
 LABELS = {"model": "teriyaki model, state-fed, masked (default)",
           "model-free": "teriyaki model, state-fed, free (--no-mask --no-fallback)",
-          "bfs": "bfs (optimal)", "gbfs": "gbfs (g + 5 h)", "fd": "Fast Downward lama-first"}
+          "open-loop": "teriyaki model, open-loop, masked", "open-loop-free": "teriyaki model, open-loop, free "
+          "(the paper's setting)", "bfs": "bfs (optimal)", "gbfs": "gbfs (g + 5 h)", "fd": "Fast Downward lama-first"}
 
 # The paper's Table 2 on the same 1000 problems (../shared/reference/README.md), quoted, not measured here.
 QUOTED = [
@@ -64,9 +67,9 @@ class ReportConfig:
 def run_planners(cfg: ReportConfig, progress: bool = True) -> dict[str, dict[str, list[Outcome]]]:
     """domain -> planner -> outcomes, on the first `limit` test problems."""
     files = problem_files(cfg.problems)[:cfg.limit]
-    unknown = set(cfg.planners) - set(PLANNERS)
+    unknown = set(cfg.planners) - set(CHOICES)
     if unknown:
-        raise TeriyakiError(f"report: unknown planner(s) {', '.join(sorted(unknown))} (choose from {PLANNERS})")
+        raise TeriyakiError(f"report: unknown planner(s) {', '.join(sorted(unknown))} (choose from {CHOICES})")
     runs: dict[str, dict[str, list[Outcome]]] = {}
     for name in cfg.domains:
         domain = resolve_domain(name)
@@ -75,12 +78,12 @@ def run_planners(cfg: ReportConfig, progress: bool = True) -> dict[str, dict[str
         optimum: dict[str, int] = {}
         for planner in ("bfs", *[p for p in cfg.planners if p != "bfs"]):  # bfs first: the optimum for the rest
             neural, kind, subset, limit = None, planner, tasks, 60.0
-            if planner.startswith("model"):
+            if planner.startswith(("model", "open-loop")):
                 from ..model.shipped import load_planner  # noqa: PLC0415
 
-                free = planner == "model-free"
-                neural = load_planner(name, domain, cfg.models.get(name), mask=not free,
-                                      fallback=None if free else "bfs")
+                free, open_loop = planner.endswith("-free"), planner.startswith("open-loop")
+                neural = load_planner(name, domain, None if open_loop else cfg.models.get(name), mask=not free,
+                                      fallback=None if free else "bfs", open_loop=open_loop)
                 kind = "model"
             elif planner == "fd":
                 from ..planners.external import fast_downward_driver  # noqa: PLC0415
@@ -120,7 +123,7 @@ def write_report(cfg: ReportConfig, runs: dict[str, dict[str, list[Outcome]]]) -
     waits = {}
     for name, bp in runs.items():
         for p, oc in bp.items():
-            if p.startswith("model"):
+            if p.startswith(("model", "open-loop")):
                 waits[f"{_short(name)} {p}\nfirst action"] = [o.first_action_s for o in oc if o.first_action_s]
             waits[f"{_short(name)} {p}\nfull plan"] = [o.seconds for o in oc if o.valid]
     box_plot(out / figures["fig6"], waits, "waiting time before execution can start (s)")

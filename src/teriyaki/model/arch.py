@@ -40,3 +40,12 @@ def checkpoint_arch(path: str | Path) -> str:
     if not isinstance(meta, dict):
         raise TeriyakiError(f"{config}: not a valid model config (expected a JSON object)")
     return str(meta.get("arch", "sequence"))
+
+
+def checkpoint_setting(path: str | Path) -> str:
+    """'open-loop' (the paper's: the model writes the whole plan from the problem) or 'state-fed'."""
+    config = Path(path) / CONFIG
+    try:
+        return str(json.loads(config.read_text()).get("setting", "state-fed"))
+    except (OSError, json.JSONDecodeError, AttributeError):
+        return "state-fed"

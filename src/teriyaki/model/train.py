@@ -22,8 +22,15 @@ from .checkpoint import extend_vocabulary, load_checkpoint, save_checkpoint
 from .data import IGNORE, encode_pairs, load_pairs, symbols_of, to_tensors
 from .gpt import GPT, GPTConfig
 from .metrics import planning_metrics
+from .open_loop import OpenLoopPlanner, encode_open_loop
 from .planner import NeuralPlanner
 from .tokenizer import Tokenizer
+
+# How each setting turns a plan into samples, how many samples a pair gives, and which planner it uses.
+SETTINGS = {
+    "state-fed": (encode_pairs, lambda pair: len(pair.plan) + 1, NeuralPlanner),  # one sample per step
+    "open-loop": (encode_open_loop, lambda pair: 1, OpenLoopPlanner),  # the paper's: one sample per plan
+}
 
 
 @dataclass
@@ -45,6 +52,7 @@ class TrainConfig:
     mix: Path | None = None  # a second data set (e.g. the other domain) whose training pairs join every stage
     mix_n: int = 2000
     threads: int | None = None
+    setting: str = "state-fed"  # or "open-loop" (the paper's)
 
 
 CSV_FIELDS = ["train_pairs", "mix_pairs", "train_samples", "steps", "seconds", "train_loss", "val_loss",
@@ -66,6 +74,9 @@ def _dist() -> tuple[int, int, torch.device]:
 
 
 def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
+    if cfg.setting not in SETTINGS:
+        raise TeriyakiError(f"setting {cfg.setting!r}: one of {', '.join(SETTINGS)}")
+    encode, per_pair, planner_cls = SETTINGS[cfg.setting]
     rank, world, device = _dist()
     torch.set_num_threads(cfg.threads or os.cpu_count() or 1)
     torch.manual_seed(cfg.seed)
@@ -84,24 +95,24 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
     else:
         tok = Tokenizer.build(names)
         model = None
-    samples = encode_pairs(train_pairs, tok, tag)
-    mix_samples = encode_pairs(mix_pairs, tok, mix_tag)
+    samples = encode(train_pairs, tok, tag)
+    mix_samples = encode(mix_pairs, tok, mix_tag)
     block = max(len(p) + len(t) for p, t in samples + mix_samples) + 16
     if model is None:
         model = GPT(GPTConfig(len(tok), block_size=max(96, block), n_layer=cfg.n_layer, n_head=cfg.n_head,
                               n_embd=cfg.n_embd))
-    val_x, val_y = to_tensors(encode_pairs(val_pairs[:cfg.eval_n], tok, tag), tok.pad)
+    val_x, val_y = to_tensors(encode(val_pairs[:cfg.eval_n], tok, tag), tok.pad)
     # per pair, where its samples start: stage k trains on the samples of the first n pairs
     starts, k = [], 0
     for p in train_pairs:
         starts.append(k)
-        k += len(p.plan) + 1
+        k += per_pair(p)
     starts.append(k)
     x_all, y_all = to_tensors(samples + mix_samples, tok.pad)
     x_mix, y_mix = x_all[len(samples):], y_all[len(samples):]
 
     meta = {"tag": tag, "tags": sorted({tag, mix_tag}), "data": str(cfg.data), "seed": cfg.seed,
-            "mix": str(cfg.mix) if cfg.mix else None, "mix_pairs": len(mix_pairs)}
+            "setting": cfg.setting, "mix": str(cfg.mix) if cfg.mix else None, "mix_pairs": len(mix_pairs)}
     rows = _read_rows(out / "metrics.csv")
     done_sizes = {int(r["train_pairs"]) for r in rows}
     for n in schedule:
@@ -120,7 +131,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
                "seconds": round(time.perf_counter() - t0, 1),
                "train_loss": round(train_loss, 4)}
         if rank == 0:
-            row.update(_evaluate(model, tok, tag, val_x, val_y, val_pairs[:cfg.eval_n]))
+            row.update(_evaluate(model, tok, tag, val_x, val_y, val_pairs[:cfg.eval_n], planner_cls))
             save_checkpoint(snap, model, tok, {**meta, "train_pairs": n})
             rows.append(row)
             write_metrics(out / "metrics.csv", rows)
@@ -174,7 +185,8 @@ def _train_stage(model, x: torch.Tensor, y: torch.Tensor, cfg: TrainConfig, rank
 
 
 @torch.no_grad()
-def _evaluate(model: GPT, tok: Tokenizer, tag: str, vx: torch.Tensor, vy: torch.Tensor, pairs: list) -> dict:
+def _evaluate(model: GPT, tok: Tokenizer, tag: str, vx: torch.Tensor, vy: torch.Tensor, pairs: list,
+              planner_cls: type = NeuralPlanner) -> dict:
     losses, correct, count = [], 0, 0
     for i in range(0, len(vx), 256):
         logits, _ = model(vx[i:i + 256])
@@ -184,8 +196,8 @@ def _evaluate(model: GPT, tok: Tokenizer, tag: str, vx: torch.Tensor, vy: torch.
         keep = yb != IGNORE
         correct += int((logits.argmax(-1)[keep] == yb[keep]).sum())
         count += int(keep.sum())
-    free = planning_metrics(NeuralPlanner(model, tok, tag, mask=False, fallback=None), pairs)
-    masked = planning_metrics(NeuralPlanner(model, tok, tag, mask=True, fallback=None), pairs)
+    free = planning_metrics(planner_cls(model, tok, tag, mask=False, fallback=None), pairs)
+    masked = planning_metrics(planner_cls(model, tok, tag, mask=True, fallback=None), pairs)
     r = lambda v: None if v is None else round(v, 3)  # noqa: E731
     return {"val_loss": r(sum(losses) / max(1, count)), "val_token_acc": r(100.0 * correct / max(1, count)),
             "free_valid_pct": r(free["valid_pct"]), "free_mean_steps": r(free["mean_steps"]),

@@ -13,7 +13,8 @@ from pathlib import Path
 
 from ...domains import domain_tag, is_joint_bar
 from ...pddl import DomainModel, Task, TeriyakiError
-from ..arch import checkpoint_arch
+from ..arch import checkpoint_arch, checkpoint_setting
+from ..open_loop import OpenLoopPlanner
 from ..planner import NeuralPlanner
 
 SHIPPED = Path(__file__).parent
@@ -25,16 +26,27 @@ def shipped_model(domain_name: str) -> Path | None:
     return path if (path / "model.safetensors").exists() else None
 
 
+def shipped_open_loop(domain_name: str) -> Path | None:
+    path = SHIPPED / "open_loop" / domain_name
+    return path if (path / "model.safetensors").exists() else None
+
+
 def shipped_relational(domain_name: str) -> Path | None:
     path = SHIPPED / "relational" / domain_name
     return path if (path / "model.safetensors").exists() else None
 
 
 def load_planner(domain_spec: str, domain: DomainModel, model_path: str | Path | None = None,
-                 fallback: str | None = AUTO, **kw):
-    """The model at `model_path`, or the shipped default(s) for a built-in domain."""
+                 fallback: str | None = AUTO, open_loop: bool = False, **kw):
+    """The model at `model_path`, or the shipped default(s) for a built-in domain; `open_loop`: the
+    shipped open-loop model (the paper's setting) instead of the state-fed one."""
     if model_path:
         return _load(Path(model_path), domain, fallback, **kw)
+    if open_loop:
+        path = shipped_open_loop(str(domain_spec))
+        if path is None:
+            raise TeriyakiError(f"{domain_spec}: no shipped open-loop model; pass --model PATH")
+        return _load(path, domain, fallback, **kw)
     sequence, relational = shipped_model(str(domain_spec)), shipped_relational(str(domain_spec))
     if sequence is None and relational is None:
         raise TeriyakiError(f"{domain_spec}: no shipped model for this domain; pass --model PATH")
@@ -56,7 +68,8 @@ def _load(path: Path, domain: DomainModel, fallback: str | None, **kw):
         planner.net.vocab.check_domain(domain, str(path))
         return planner
     kw.pop("search", None)  # the sequence model has no value-guided search
-    planner = NeuralPlanner.load(path, fallback="bfs" if fallback == AUTO else fallback, **kw)
+    family = OpenLoopPlanner if checkpoint_setting(path) == "open-loop" else NeuralPlanner
+    planner = family.load(path, fallback="bfs" if fallback == AUTO else fallback, **kw)
     if is_joint_bar(domain):  # one model may know both joint_bar variants: the tag says which one
         planner.tag = domain_tag(domain)
     if planner.tag not in planner.tok.index:

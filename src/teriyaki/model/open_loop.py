@@ -1,0 +1,141 @@
+"""The paper's own setting: open-loop plan generation with the sequence model.
+
+The model reads the problem once (the same prompt as the state-fed model's first step: the goal and the
+fluent part of `:init`) and writes the whole plan, `( action args ) ( action args ) ... END`, tracking the
+state itself; nothing is fed back between actions (one key/value cache runs through the whole plan).
+
+Decoding modes, both streaming:
+* free (the paper's setting): any token; an action is read when its `)` is written; the engine only
+  judges (a malformed or inapplicable action makes the plan invalid and ends it); END ends the plan,
+  which is valid if the goal then holds;
+* masked: the engine tracks the state only to allow the tokens of applicable actions that do not return
+  to a visited state; the model still never sees the state. The plan ends when the goal holds.
+Fallback as for the state-fed model: a symbolic planner completes a plan that stops short (never on top
+of an invalid prefix).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+
+import numpy as np
+
+from ..pddl import GroundAction, Task
+from .encoding import StepEncoder
+from .planner import NeuralPlanner, PlanStream, _Trie
+from .tokenizer import END, Tokenizer
+
+SETTING = "open-loop"
+
+
+def encode_open_loop(pairs: list, tok: Tokenizer, tag: str) -> list[tuple[list[int], list[int]]]:
+    """One sample per pair: (the problem's prompt, the whole plan then END)."""
+    out = []
+    end = tok.index[END]
+    for p in pairs:
+        enc = StepEncoder(tok, p.task, tag)
+        out.append((enc.prompt(p.task.init), [t for a in p.plan for t in enc.action(a)] + [end]))
+    return out
+
+
+class OpenLoopPlanner(NeuralPlanner):
+    """Same model files and options as `NeuralPlanner`; plans open-loop."""
+
+    def plan(self, task: Task, state: int | None = None) -> OpenLoopStream:
+        return OpenLoopStream(self, task, state)
+
+
+class OpenLoopStream(PlanStream):
+    def _run(self) -> Iterator[GroundAction]:
+        p, task, s = self.planner, self.task, self.summary
+        t0 = time.perf_counter()
+        enc = StepEncoder(p.tok, task, p.tag)
+        self._pending = enc.prompt(self.state)  # tokens not yet fed to the model
+        self._cache = None
+        self._fed = 0
+        block = getattr(p.model, "block_size", None) or p.model.config.block_size
+        visited = {self.state}
+        try:
+            while True:
+                if self._cancelled:
+                    s.stop_reason = "cancelled"
+                    return
+                if p.mask and task.is_goal(self.state):
+                    s.stop_reason = "goal"
+                    break
+                if s.model_actions >= p.max_steps:
+                    s.stop_reason = "max-steps"
+                    break
+                try:
+                    action, reason = (self._masked_step if p.mask else self._free_step)(enc, visited, block)
+                except ValueError:  # the sequence outgrew the model's block size
+                    action, reason = None, "max-steps"
+                if action is None:
+                    s.stop_reason = reason
+                    break
+                s.model_actions += 1
+                yield self._emit(action, t0)
+                visited.add(self.state)
+            s.reached_goal = task.is_goal(self.state)
+            if not s.reached_goal and s.valid and p.fallback is not None and not self._cancelled:
+                yield from self._fallback(t0, p.fallback_time_limit)
+        finally:
+            s.total_s = time.perf_counter() - t0
+
+    def _logits(self, block: int) -> np.ndarray:
+        if self._fed + len(self._pending) > block:
+            raise ValueError("block size")
+        logits, self._cache = self.planner.model.step(self._pending, self._cache)
+        self._fed += len(self._pending)
+        self._pending = []
+        return logits
+
+    def _masked_step(self, enc: StepEncoder, visited: set[int], block: int) -> tuple[GroundAction | None, str]:
+        task, state = self.task, self.state
+        root = _Trie()
+        for a in task.applicable_actions(state):
+            if task.apply(state, a) in visited:
+                continue
+            node = root
+            for t in enc.action(a):
+                node = node.children.setdefault(t, _Trie())
+            node.action = a
+        if not root.children:
+            return None, "no-action"
+        node = root
+        while node.action is None:
+            if len(node.children) == 1:  # the only continuation: fed to the model later, in one batch
+                t = next(iter(node.children))
+            else:
+                logits = self._logits(block)
+                allowed = list(node.children)
+                t = allowed[int(np.argmax(logits[allowed]))]
+            self._pending.append(t)
+            node = node.children[t]
+        return node.action, ""
+
+    def _free_step(self, enc: StepEncoder, visited: set[int], block: int) -> tuple[GroundAction | None, str]:
+        task, tok = self.task, self.planner.tok
+        out: list[int] = []
+        while True:
+            t = int(np.argmax(self._logits(block)))
+            self._pending.append(t)
+            if t == tok.end and not out:
+                return None, "goal" if task.is_goal(self.state) else "end-token"
+            out.append(t)
+            if t == tok.close or t == tok.end or len(out) > 24:
+                break
+        words = tok.decode(out).split()
+        action = None
+        if len(words) >= 3 and words[0] == "(" and words[-1] == ")":
+            action = task.find_action(words[1], tuple(words[2:-1]))
+        s = self.summary
+        if action is None:
+            s.valid, s.error = False, f"malformed action: {' '.join(words)}"
+            return None, "malformed"
+        if not task.is_applicable(self.state, action):
+            s.valid, s.error = False, f"inapplicable action {action}"
+            return None, "inapplicable"
+        return action, ""
+

@@ -1,0 +1,67 @@
+"""The open-loop sequence model (the paper's setting): training samples, a round trip through training,
+saving and loading, and both decoding modes."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from teriyaki.data.build import BuildConfig, build_dataset
+from teriyaki.domains import resolve_domain
+from teriyaki.model.data import load_pairs, symbols_of
+from teriyaki.model.open_loop import OpenLoopPlanner, encode_open_loop
+from teriyaki.model.shipped import load_planner
+from teriyaki.model.tokenizer import END, Tokenizer
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("ol_data")
+    build_dataset(BuildConfig(domain="joint_bar_macro", n=60, out=out, seed=12, n_validation=5, n_test=5, workers=1),
+                  progress=False)
+    return out
+
+
+def test_one_sample_per_plan_prompt_is_the_problem(data: Path) -> None:
+    pairs, tag = load_pairs(data, "train", limit=5)
+    tok = Tokenizer.build(symbols_of(pairs))
+    samples = encode_open_loop(pairs, tok, tag)
+    assert len(samples) == len(pairs)
+    for (prompt, target), pair in zip(samples, pairs):
+        words = tok.decode(prompt + target).split()
+        assert words[words.index(":plan") + 1:] == [w for a in pair.plan for w in ("(", a.name, *a.args, ")")] + [END]
+        assert ":state" in tok.decode(prompt) and "(" not in tok.decode(prompt)  # the state only at the start
+
+
+def test_round_trip_train_save_load_plan(data: Path, tmp_path: Path) -> None:
+    out = tmp_path / "ol"
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "train", "--open-loop", "--data", str(data), "--out",
+                        str(out), "--schedule", "50", "--epochs", "8", "--layers", "1", "--embd", "32", "--heads", "2",
+                        "--eval-n", "5", "--batch-size", "16", "--lr", "3e-3", "--quiet"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "config.json").read_text())["setting"] == "open-loop"
+    planner = load_planner("joint_bar_macro", resolve_domain("joint_bar_macro"), out, fallback=None)
+    assert isinstance(planner, OpenLoopPlanner)
+    pairs, _ = load_pairs(data, "validation")
+    for pair in pairs:
+        stream = planner.plan(pair.task)
+        state = pair.task.init
+        for a in stream:  # masked: every action applicable, though the model never sees a state
+            assert pair.task.is_applicable(state, a)
+            state = pair.task.apply(state, a)
+        assert stream.summary.valid
+    free = load_planner("joint_bar_macro", resolve_domain("joint_bar_macro"), out, fallback=None, mask=False)
+    for pair in pairs:
+        stream = free.plan(pair.task)
+        list(stream)
+        s = stream.summary
+        assert (s.valid and s.reached_goal) or s.stop_reason in ("malformed", "inapplicable", "end-token",
+                                                                 "max-steps")
+    (row,) = csv.DictReader((out / "metrics.csv").open())
+    assert 0 <= float(row["masked_no_fallback_valid_pct"]) <= 100 and 0 <= float(row["free_valid_pct"]) <= 100
