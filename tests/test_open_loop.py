@@ -65,3 +65,19 @@ def test_round_trip_train_save_load_plan(data: Path, tmp_path: Path) -> None:
                                                                  "max-steps")
     (row,) = csv.DictReader((out / "metrics.csv").open())
     assert 0 <= float(row["masked_no_fallback_valid_pct"]) <= 100 and 0 <= float(row["free_valid_pct"]) <= 100
+
+
+def test_extend_positions_keeps_what_the_model_knows() -> None:
+    import numpy as np
+    import torch
+
+    from teriyaki.model.checkpoint import extend_positions
+    from teriyaki.model.gpt import GPT, GPTConfig
+
+    torch.manual_seed(0)
+    small = GPT(GPTConfig(vocab_size=20, block_size=16, n_layer=1, n_head=2, n_embd=16)).eval()
+    big = extend_positions(small, 40).eval()
+    tokens = [int(t) for t in torch.randint(0, 20, (16,))]
+    assert big.config.block_size == 40 and extend_positions(small, 8) is small
+    assert np.allclose(small.step(tokens)[0], big.step(tokens)[0], atol=1e-6)
+    big.step(tokens + tokens)  # 32 tokens: beyond the old block size

@@ -61,3 +61,18 @@ def extend_vocabulary(model: GPT, tok: Tokenizer, new_symbols: list[str]) -> tup
         state["head.weight"] = state["wte.weight"]
     bigger.load_state_dict(state)
     return bigger, new_tok
+
+
+def extend_positions(model: GPT, block_size: int) -> GPT:
+    """A longer context (transfer to a domain with longer plans, e.g. open-loop MACRO -> NO-MACRO): the
+    known position embeddings are kept, the new ones start as the new model's random initialisation."""
+    if block_size <= model.config.block_size:
+        return model
+    bigger = GPT(GPTConfig(**{**model.config.to_dict(), "block_size": block_size}))
+    state = model.state_dict()
+    with torch.no_grad():
+        w = bigger.wpe.weight.clone()
+        w[: model.config.block_size] = state["wpe.weight"]
+        state["wpe.weight"] = w
+    bigger.load_state_dict(state)
+    return bigger

@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from ..atomic import atomic_write_text
 from ..pddl import TeriyakiError
-from .checkpoint import extend_vocabulary, load_checkpoint, save_checkpoint
+from .checkpoint import extend_positions, extend_vocabulary, load_checkpoint, save_checkpoint
 from .data import IGNORE, encode_pairs, load_pairs, symbols_of, to_tensors
 from .gpt import GPT, GPTConfig
 from .metrics import planning_metrics
@@ -101,6 +101,8 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
     if model is None:
         model = GPT(GPTConfig(len(tok), block_size=max(96, block), n_layer=cfg.n_layer, n_head=cfg.n_head,
                               n_embd=cfg.n_embd))
+    else:
+        model = extend_positions(model, block)
     val_x, val_y = to_tensors(encode(val_pairs[:cfg.eval_n], tok, tag), tok.pad)
     # per pair, where its samples start: stage k trains on the samples of the first n pairs
     starts, k = [], 0
