@@ -81,3 +81,30 @@ def test_extend_positions_keeps_what_the_model_knows() -> None:
     assert big.config.block_size == 40 and extend_positions(small, 8) is small
     assert np.allclose(small.step(tokens)[0], big.step(tokens)[0], atol=1e-6)
     big.step(tokens + tokens)  # 32 tokens: beyond the old block size
+
+
+@pytest.mark.parametrize("name", ["joint_bar_macro", "joint_bar_no_macro"])
+def test_shipped_open_loop_models(name: str) -> None:
+    from conftest import PROBLEMS
+
+    from teriyaki.model.shipped import shipped_open_loop
+    from teriyaki.pddl import Task
+    from teriyaki.pddl.plan import format_plan, parse_plan
+    from teriyaki.pddl.validate import validate
+
+    if shipped_open_loop(name) is None:
+        pytest.skip(f"no shipped open-loop model for {name}")
+    domain = resolve_domain(name)
+    masked = load_planner(name, domain, open_loop=True, fallback=None)
+    free = load_planner(name, domain, open_loop=True, fallback=None, mask=False)
+    assert isinstance(masked, OpenLoopPlanner)
+    files = sorted(PROBLEMS.glob("*.pddl"))[:20]
+    free_ok = 0
+    for f in files:
+        task = Task.from_files(domain, f)
+        plan = list(masked.plan(task))
+        assert validate(task, parse_plan(format_plan(plan))).steps == len(plan)  # every step applicable
+        stream = free.plan(task)
+        plan = list(stream)
+        free_ok += stream.summary.valid and validate(task, parse_plan(format_plan(plan))).valid
+    assert free_ok >= 14  # measured on the 1000 test problems: see docs/open_loop.md
