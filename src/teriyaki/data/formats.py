@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from ..domains import is_joint_bar, is_macro
 from ..pddl import Task
 from ..pddl.grounding import conjuncts
 from ..pddl.plan import format_plan
@@ -32,6 +33,11 @@ def problem_text(task: Task) -> str:
     init = "\n".join("    " + f for f in fluent_init(task))
     goal = "\n".join("    " + g for g in goal_literals(task))
     return f"(:init\n{init})\n(:goal\n(and\n{goal}\n    )\n)"
+
+
+def paper_tag(task: Task) -> str | None:
+    """The tag the paper's prompts start with: `NO-MACRO` for the joint_bar NO-MACRO domain, else none."""
+    return "NO-MACRO" if is_joint_bar(task.domain) and not is_macro(task.domain) else None
 
 
 def paper_prompt(task: Task, tag: str | None = None) -> str:

@@ -10,12 +10,11 @@ from __future__ import annotations
 import hashlib
 import time
 
-from ..domains import is_joint_bar, is_macro
 from ..pddl import Task, load_domain_text, load_problem_text
 from ..pddl.grounding import conjuncts
 from ..pddl.plan import Step, format_plan
 from ..pddl.validate import validate
-from .formats import chat_record, paper_completion, paper_prompt
+from .formats import chat_record, paper_completion, paper_prompt, paper_tag
 
 # (domain name, domain text, planner, timeout, excluded keys): everything a worker needs to start
 WorkerArgs = tuple[str, str, str, "float | None", "set[str]"]
@@ -73,6 +72,5 @@ def solve_one(item: tuple[str, str]) -> dict:
 
 def formats(task: Task, steps: list[Step], domain_name: str) -> dict:
     """Both JSONL renderings, made where the task is already parsed (the journal keeps them)."""
-    tag = "NO-MACRO" if is_joint_bar(task.domain) and not is_macro(task.domain) else None  # the paper's prompts
-    return {"paper": {"prompt": paper_prompt(task, tag), "completion": paper_completion(steps)},
+    return {"paper": {"prompt": paper_prompt(task, paper_tag(task)), "completion": paper_completion(steps)},
             "chat": chat_record(task, steps, domain_name)}

@@ -16,9 +16,6 @@ of an invalid prefix).
 
 from __future__ import annotations
 
-import time
-from collections.abc import Iterator
-
 import numpy as np
 
 from ..pddl import GroundAction, Task
@@ -47,41 +44,21 @@ class OpenLoopPlanner(NeuralPlanner):
 
 
 class OpenLoopStream(PlanStream):
-    def _run(self) -> Iterator[GroundAction]:
-        p, task, s = self.planner, self.task, self.summary
-        t0 = time.perf_counter()
-        enc = StepEncoder(p.tok, task, p.tag)
-        self._pending = enc.prompt(self.state)  # tokens not yet fed to the model
-        self._cache = None
-        self._fed = 0
+    """PlanStream's loop with open-loop steps: the prompt is fed once, then one cache runs through the
+    plan; a revisited state does not end the plan (the model writes on, as the paper's did)."""
+
+    stop_on_revisit = False
+
+    def _step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
+        if not hasattr(self, "_pending"):
+            self._pending = enc.prompt(self.state)  # the problem: the only tokens the engine ever writes
+            self._cache, self._fed = None, 0
+        p = self.planner
         block = getattr(p.model, "block_size", None) or p.model.config.block_size
-        visited = {self.state}
         try:
-            while True:
-                if self._cancelled:
-                    s.stop_reason = "cancelled"
-                    return
-                if p.mask and task.is_goal(self.state):
-                    s.stop_reason = "goal"
-                    break
-                if s.model_actions >= p.max_steps:
-                    s.stop_reason = "max-steps"
-                    break
-                try:
-                    action, reason = (self._masked_step if p.mask else self._free_step)(enc, visited, block)
-                except ValueError:  # the sequence outgrew the model's block size
-                    action, reason = None, "max-steps"
-                if action is None:
-                    s.stop_reason = reason
-                    break
-                s.model_actions += 1
-                yield self._emit(action, t0)
-                visited.add(self.state)
-            s.reached_goal = task.is_goal(self.state)
-            if not s.reached_goal and s.valid and p.fallback is not None and not self._cancelled:
-                yield from self._fallback(t0, p.fallback_time_limit)
-        finally:
-            s.total_s = time.perf_counter() - t0
+            return (self._masked_step if p.mask else self._free_step)(enc, visited, block)
+        except ValueError:  # the sequence outgrew the model's block size
+            return None, "max-steps"
 
     def _logits(self, block: int) -> np.ndarray:
         if self._fed + len(self._pending) > block:

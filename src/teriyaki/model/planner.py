@@ -100,6 +100,12 @@ class PlanStream:
             yield self._emit(a, t0)
         self.summary.reached_goal = self.task.is_goal(self.state)
 
+    stop_on_revisit = True  # free state-fed decoding that returns to a state would go round in circles
+
+    def _step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
+        """The next action (or None and why); the open-loop stream overrides this, not the loop."""
+        return (self._masked_step if self.planner.mask else self._free_step)(enc, visited)
+
     def _run(self) -> Iterator[GroundAction]:
         p, task, s = self.planner, self.task, self.summary
         t0 = time.perf_counter()
@@ -116,13 +122,13 @@ class PlanStream:
                 if s.model_actions >= p.max_steps:
                     s.stop_reason = "max-steps"
                     break
-                action, reason = (self._masked_step if p.mask else self._free_step)(enc, visited)
+                action, reason = self._step(enc, visited)
                 if action is None:
                     s.stop_reason = reason
                     break
                 s.model_actions += 1
                 yield self._emit(action, t0)
-                if self.state in visited:
+                if self.stop_on_revisit and self.state in visited:
                     s.stop_reason = "loop"  # only possible unmasked: the masked decoder avoids visited states
                     break
                 visited.add(self.state)

@@ -13,8 +13,7 @@ import re
 import time
 from collections.abc import Iterator
 
-from ..data.formats import paper_prompt
-from ..domains import domain_tag, is_joint_bar
+from ..data.formats import paper_prompt, paper_tag
 from ..model.planner import PlanStream
 from ..pddl import GroundAction, Task, TeriyakiError
 
@@ -45,11 +44,10 @@ class RemoteStream(PlanStream):
     def _run(self) -> Iterator[GroundAction]:
         p, task, s = self.planner, self.task, self.summary
         t0 = time.perf_counter()
-        tag = domain_tag(task.domain) if is_joint_bar(task.domain) and domain_tag(task.domain) != "MACRO" else None
         try:
-            response = p.client.completions.create(model=p.model, prompt=paper_prompt(task, tag), stream=True,
-                                                   temperature=p.temperature, max_tokens=p.max_tokens, stop=p.stop,
-                                                   extra_body=p.extra_body)
+            response = p.client.completions.create(model=p.model, prompt=paper_prompt(task, paper_tag(task)),
+                                                   stream=True, temperature=p.temperature, max_tokens=p.max_tokens,
+                                                   stop=p.stop, extra_body=p.extra_body)
         except p.errors as e:
             s.error, s.stop_reason = f"{p.client.base_url}: {_first_line(e)}", "server-error"
             response = None

@@ -17,8 +17,7 @@ import torch
 import transformers
 from transformers import AutoModelForCausalLM, AutoTokenizer, LogitsProcessorList
 
-from ...data.formats import paper_prompt
-from ...domains import domain_tag, is_joint_bar
+from ...data.formats import paper_prompt, paper_tag
 from ...pddl import GroundAction, Task, TeriyakiError
 from ..planner import PlanStream
 from .decoding import END, ActionMask, Penalties, check_encodable
@@ -64,8 +63,7 @@ class HFStream(PlanStream):
     def _run(self) -> Iterator[GroundAction]:
         p, task, s = self.planner, self.task, self.summary
         t0 = time.perf_counter()
-        tag = domain_tag(task.domain) if is_joint_bar(task.domain) and domain_tag(task.domain) != "MACRO" else None
-        prompt = check_encodable(p.tokenizer, paper_prompt(task, tag), "prompt")
+        prompt = check_encodable(p.tokenizer, paper_prompt(task, paper_tag(task)), "prompt")
         try:
             steps = self._masked(prompt, t0) if p.mask else self._free(prompt, t0)
             yield from steps
