@@ -87,6 +87,7 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     from .planners import PLANNERS, NoPlan, PlannerTimeout
 
     task = Task.from_files(resolve_domain(args.domain), args.problem)
+    time_left = _time_left(args)  # --timeout covers the whole command: parsing and grounding included
     try:
         if args.planner == "external":
             from .planners.external import run_command
@@ -94,9 +95,9 @@ def _cmd_solve(args: argparse.Namespace) -> int:
             if not args.planner_cmd:
                 raise TeriyakiError("--planner external needs --planner-cmd 'TEMPLATE with {domain} {problem} "
                                     "[{plan}]'")
-            result = run_command(task, args.planner_cmd, args.timeout)
+            result = run_command(task, args.planner_cmd, time_left)
         else:
-            result = PLANNERS[args.planner](task, time_limit=args.timeout)
+            result = PLANNERS[args.planner](task, time_limit=time_left)
     except (PlannerTimeout, NoPlan) as e:
         print(f"teriyaki: no plan: {e}", file=sys.stderr)
         return 1
@@ -109,6 +110,22 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     print(f"{args.planner}: {len(result.plan)} steps, {result.seconds:.3f} s, {result.expanded} expanded",
           file=sys.stderr)
     return 0
+
+
+def _time_left(args: argparse.Namespace) -> float | None:
+    """Seconds until the watchdog's deadline, less a reserve for writing the result; None without a limit."""
+    import time
+
+    if args.deadline == float("inf"):
+        return None
+    left = args.deadline - time.monotonic()
+    return max(0.05, left - min(1.0, 0.02 * left))
+
+
+def _solve_on_limit(args: argparse.Namespace, seconds: float) -> int:
+    print(f"teriyaki: no plan: time limit of {args.timeout:g} s reached (stopped at {seconds:.2f} s)",
+          file=sys.stderr)
+    return 1
 
 
 def _cmd_dataset_build(args: argparse.Namespace) -> int:
@@ -261,12 +278,48 @@ def _cmd_learn(args: argparse.Namespace) -> int:
 def _cmd_plan_task(args: argparse.Namespace) -> int:
     from .ipc.plan_task import plan_task
 
-    r = plan_task(args.dk, args.domain, args.task, args.plan, time_limit=args.time_limit,
-                  fallback=None if args.no_fallback else "ff", improve_time=args.improve_time)
+    time_left = _time_left(args)
+    r = plan_task(args.dk, args.domain, args.task, args.plan,
+                  time_limit=args.time_limit if time_left is None else time_left,
+                  fallback=None if args.no_fallback else "ff", improve_time=args.improve_time,
+                  improve_share_of=args.time_limit)
     print(json.dumps({**r.__dict__, "plan_file": str(r.plan_file) if r.plan_file else None}))
     if not r.solved:
         print(f"teriyaki: no plan written: {r.stop_reason}{': ' + r.error if r.error else ''}", file=sys.stderr)
     return 0 if r.solved else 1
+
+
+def _plan_task_before(args: argparse.Namespace) -> dict[str, int]:
+    """mtime_ns of the PLAN.N files already there, so that only files this run wrote count."""
+    found = {}
+    for f in Path(args.plan).parent.glob(Path(args.plan).name + ".*"):
+        if f.suffix[1:].isdigit():
+            found[str(f)] = f.stat().st_mtime_ns
+    return found
+
+
+def _plan_task_on_limit(args: argparse.Namespace, seconds: float) -> int:
+    """The watchdog stopped plan-task at its limit: report the plans it had written (each one validated and
+    written atomically before the kill), exit 0 if there is one."""
+    from .pddl.plan import read_plan
+
+    before = args.plans_before
+    written = sorted((f for f in Path(args.plan).parent.glob(Path(args.plan).name + ".*")
+                      if f.suffix[1:].isdigit() and before.get(str(f)) != f.stat().st_mtime_ns),
+                     key=lambda f: int(f.suffix[1:]))
+    best = written[-1] if written else None
+    summary = {"solved": best is not None, "plan_file": str(best) if best else None,
+               "steps": len(read_plan(best)) if best else None, "seconds": round(seconds, 3),
+               "stop_reason": f"stopped by the watchdog at the {args.time_limit:g} s limit"}
+    print(json.dumps(summary))
+    if best is None:
+        print(f"teriyaki: no plan written: time limit of {args.time_limit:g} s reached", file=sys.stderr)
+    return 0 if best is not None else 1
+
+
+def _plan_task_limit(args: argparse.Namespace) -> float:
+    args.plans_before = _plan_task_before(args)
+    return args.time_limit
 
 
 def _cmd_evaluate(args: argparse.Namespace) -> int:
@@ -361,9 +414,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "heuristic and preferred operators; fd: Fast Downward; external: --planner-cmd")
     s.add_argument("--planner-cmd", help="external planner command template, e.g. 'probe -d {domain} -i {problem} "
                    "-o {plan}' (without {plan} the plan is read from its stdout)")
-    s.add_argument("--timeout", type=float, default=None, help="seconds")
+    s.add_argument("--timeout", type=float, default=None, help="seconds for the whole command (parsing and "
+                   "grounding included), kept by a watchdog process")
     s.add_argument("-o", "--output", help="also write the plan to this file")
-    s.set_defaults(func=_cmd_solve)
+    s.set_defaults(func=_cmd_solve, wall_limit=lambda a: a.timeout, on_limit=_solve_on_limit)
 
     ds = sub.add_parser("dataset", help="build training data sets").add_subparsers(dest="dataset_cmd", required=True)
     b = ds.add_parser("build", help="generate, solve, validate and split problem->plan pairs (resumable)")
@@ -534,11 +588,13 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("domain")
     pt.add_argument("task")
     pt.add_argument("plan", help="plan file prefix: the plan goes to PLAN.1")
-    pt.add_argument("--time-limit", type=float, default=1800.0, help="seconds (default 1800, the competition's)")
+    pt.add_argument("--time-limit", type=float, default=1800.0,
+                    help="seconds (default 1800, the competition's), process start-up included; a watchdog "
+                    "ends the process just before it, with the best valid plan found so far written")
     pt.add_argument("--no-fallback", action="store_true", help="the learned policy and its search only")
     pt.add_argument("--improve-time", type=float, default=0.1, help="share of the time limit for a second plan "
                     "by ff from the initial state, written to PLAN.2 if shorter (default 0.1; 0: none)")
-    pt.set_defaults(func=_cmd_plan_task)
+    pt.set_defaults(func=_cmd_plan_task, wall_limit=_plan_task_limit, on_limit=_plan_task_on_limit)
 
     sv = sub.add_parser("serve", help="an HTTP planning server: streaming /v1/plan, OpenAI-style /v1/completions")
     sv.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1: this machine only)")
@@ -570,6 +626,19 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command in INFERENCE_COMMANDS:
         _inference_threads()
+    limit = getattr(args, "wall_limit", lambda a: None)(args)
+    if limit is None:
+        return _dispatch(args, float("inf"))
+    # A limit is kept by a watchdog process, whatever phase the work is in (parse, ground, search, ...).
+    from .watchdog import run_within
+
+    outcome = run_within(limit, lambda deadline: _dispatch(args, deadline))
+    return outcome.code if outcome.code is not None else args.on_limit(args, outcome.seconds)
+
+
+def _dispatch(args: argparse.Namespace, deadline: float) -> int:
+    """Runs the command; `deadline` (time.monotonic) is when the watchdog kills it, inf without a limit."""
+    args.deadline = deadline
     try:
         return args.func(args)
     except TeriyakiError as e:

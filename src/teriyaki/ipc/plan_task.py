@@ -40,9 +40,11 @@ class TaskResult:
 
 
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
-              time_limit: float = 1800.0, fallback: str | None = "ff", improve_time: float = 0.1) -> TaskResult:
-    """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit at most, runs `fallback`
-    from the initial state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2,
+              time_limit: float = 1800.0, fallback: str | None = "ff", improve_time: float = 0.1,
+              improve_share_of: float | None = None) -> TaskResult:
+    """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
+    user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
+    state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2,
     ... and the last one counts for quality; the first one for the agile score)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
@@ -75,7 +77,8 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     write_plan(out, first)
     result = TaskResult(True, out, len(first), 0.0, s.first_action_s, s.greedy, stop_reason, removed=removed,
                         first_plan_s=time.perf_counter() - t0, first_steps=len(first))
-    better = _improve(task, fallback, min(deadline, time.perf_counter() + improve_time * time_limit))
+    window = improve_time * (improve_share_of or time_limit)
+    better = _improve(task, fallback, min(deadline, time.perf_counter() + window))
     if better is not None and len(better) < len(first):
         result.plan_file, result.steps = Path(f"{plan_file}.2"), len(better)
         write_plan(result.plan_file, better)
