@@ -15,52 +15,57 @@ import itertools
 import time
 
 from ..pddl import GroundAction, Task
-from .base import Deadline, SearchResult
-from .relaxed import FF, INF
+from .base import Deadline, PlannerTimeout, SearchResult
+from .compiled_ff import make_ff
+from .relaxed import INF
 
 
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None,
             boost: int = 1000) -> SearchResult:
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
-    ff = FF(task)
+    ff = make_ff(task)  # the compiled kernel where it was built, else numpy (same results)
     start = task.init if state is None else state
-    parent: dict[int, tuple[int, GroundAction] | None] = {start: None}
+    # Queue entries are (h of the parent, tie, parent state, action): a successor state is computed only when
+    # its entry is taken out, as in Fast Downward's lazy search (rovers: ~170 generated per expansion).
     counter = itertools.count()
-    queues: tuple[list, list] = ([(0.0, next(counter), start)], [])
-    closed: set[int] = set()
-    best_h, bonus, turn, expanded = INF, 0, 0, 0
-    goal = task.goal
-    while queues[0] or queues[1]:
-        # Preferred queue on odd turns and while boosted; whichever is non-empty otherwise.
-        use = 1 if queues[1] and (bonus > 0 or turn % 2 or not queues[0]) else 0
-        turn += 1
-        bonus = max(0, bonus - use)
-        _, _, s = heapq.heappop(queues[use])
-        if s in closed:
-            continue
-        closed.add(s)
-        if goal.holds(s):
-            return SearchResult(_path(parent, s), expanded, len(parent), time.perf_counter() - t0,
-                                {"best_h": best_h})
-        h, helpful = ff.evaluate(s)
-        if h == INF:
-            continue
-        if h < best_h:
-            best_h, bonus = h, bonus + boost
-        expanded += 1
-        if expanded & 63 == 0:
-            deadline.check()
-        for a in task.applicable_actions(s):
-            t = task.apply(s, a)
-            if t in parent:
+    queues: tuple[list, list] = ([(0.0, next(counter), None, None)], [])
+    closed: dict[int, tuple[int, GroundAction] | None] = {}  # state -> how it was reached
+    best_h, bonus, turn, expanded, generated = INF, 0, 0, 0, 1
+    goal, apply, applicable, push, pop = task.goal, task.apply, task.applicable_actions, heapq.heappush, heapq.heappop
+    try:
+        while queues[0] or queues[1]:
+            # Preferred queue on odd turns and while boosted; whichever is non-empty otherwise.
+            use = 1 if queues[1] and (bonus > 0 or turn % 2 or not queues[0]) else 0
+            turn += 1
+            bonus = max(0, bonus - use)
+            _, _, p, a = pop(queues[use])
+            s = start if p is None else apply(p, a)
+            if s in closed:
                 continue
-            parent[t] = (s, a)
-            entry = (h, next(counter), t)
-            heapq.heappush(queues[0], entry)
-            if a.id in helpful:
-                heapq.heappush(queues[1], entry)
-    return SearchResult(None, expanded, len(parent), time.perf_counter() - t0, {"best_h": best_h})
+            closed[s] = None if p is None else (p, a)
+            if goal.holds(s):
+                return SearchResult(_path(closed, s), expanded, generated, time.perf_counter() - t0,
+                                    {"best_h": best_h, "kernel": ff.kernel})
+            h, helpful = ff.evaluate(s)
+            if h == INF:
+                continue
+            if h < best_h:
+                best_h, bonus = h, bonus + boost
+            expanded += 1
+            if expanded & 63 == 0:
+                deadline.check()
+            for a in applicable(s):
+                entry = (h, next(counter), s, a)
+                push(queues[0], entry)
+                if a.id in helpful:
+                    push(queues[1], entry)
+                generated += 1
+    except PlannerTimeout as e:
+        e.stats = {"expanded": expanded, "generated": generated, "seconds": time.perf_counter() - t0,
+                   "kernel": ff.kernel}
+        raise
+    return SearchResult(None, expanded, generated, time.perf_counter() - t0, {"best_h": best_h, "kernel": ff.kernel})
 
 
 def _path(parent: dict[int, tuple[int, GroundAction] | None], s: int) -> list[GroundAction]:

@@ -20,22 +20,31 @@ from ..pddl import Task, atom_ids
 INF = float("inf")
 
 
+def relaxed_operators(task: Task) -> tuple[list[list[int]], list[list[int]], list[int]]:
+    """The unary relaxed operators: (precondition atoms, add atoms, owning action id) per operator, one per
+    ground action and one more per conditional effect (action preconditions + effect condition)."""
+    pre_lists, adds, owner = [], [], []
+    for a in task.actions:
+        base = atom_ids(a.pre.pos)
+        pre_lists.append(base)
+        adds.append(atom_ids(a.add))
+        owner.append(a.id)
+        for ce in a.cond_effects:
+            pre_lists.append(sorted(set(base) | set(atom_ids(ce.cond.pos))))
+            adds.append(atom_ids(ce.add))
+            owner.append(a.id)
+    return pre_lists, adds, owner
+
+
 class FF:
     """`h(state)` = length of a relaxed plan (inf = dead end); `evaluate` also returns the preferred
     (helpful) actions: applicable actions that the relaxed plan starts with."""
 
+    kernel = "numpy"
+
     def __init__(self, task: Task) -> None:
         self.n = n = len(task.atoms)
-        pre_lists, adds, owner = [], [], []
-        for a in task.actions:
-            base = atom_ids(a.pre.pos)
-            pre_lists.append(base)
-            adds.append(atom_ids(a.add))
-            owner.append(a.id)
-            for ce in a.cond_effects:
-                pre_lists.append(sorted(set(base) | set(atom_ids(ce.cond.pos))))
-                adds.append(atom_ids(ce.add))
-                owner.append(a.id)
+        pre_lists, adds, owner = relaxed_operators(task)
         # Every operator also needs the always-true atom n, so no precondition list is empty (reduceat).
         self.pre_atoms = np.array([i for p in pre_lists for i in (*p, n)], dtype=np.int32)
         self.pre_starts = np.cumsum([0] + [len(p) + 1 for p in pre_lists[:-1]], dtype=np.int32)

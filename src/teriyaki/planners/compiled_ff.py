@@ -1,0 +1,68 @@
+"""The FF heuristic on the compiled kernel (`_ffcore.c`), with the numpy version as the fallback.
+
+Same operators, costs, tie-breaking and results as `relaxed.FF` (tests/test_compiled_ff.py compares them
+state by state on all ten IPC domains); per state it runs a generalised Dijkstra that stops once every
+goal atom's cost is final, instead of numpy passes over every operator per relaxed layer: 9.3 ms -> see
+docs/search_core.md for the measured rates. `make_ff(task)` picks the kernel: the compiled one when the
+extension was built at install time (a C compiler was there), else numpy; TERIYAKI_FF=numpy forces numpy.
+"""
+
+from __future__ import annotations
+
+import os
+from array import array
+
+from ..pddl import Task, TeriyakiError, atom_ids
+from .relaxed import FF, INF, relaxed_operators
+
+try:
+    from ._ffcore import FFCore
+except ImportError:  # built without a C compiler: the numpy kernel serves
+    FFCore = None
+
+
+def compiled_available() -> bool:
+    return FFCore is not None
+
+
+class CompiledFF:
+    """`evaluate(state)` -> (relaxed plan length or inf, ids of the helpful actions), as `relaxed.FF`."""
+
+    kernel = "c"
+
+    def __init__(self, task: Task) -> None:
+        if FFCore is None:
+            raise TeriyakiError("the compiled FF kernel is not built (reinstall with a C compiler: pip install -e .)")
+        pre_lists, adds, owner = relaxed_operators(task)
+        self.n = len(task.atoms)
+        self.nbytes = (self.n + 7) // 8
+        pre_starts, pre_atoms = _csr(pre_lists)
+        add_starts, add_atoms = _csr(adds)
+        goal = array("i", dict.fromkeys(atom_ids(task.goal.pos)))  # distinct, in order
+        self._core = FFCore(self.n, pre_starts, pre_atoms, add_starts, add_atoms, array("i", owner), goal)
+        self.goal_neg = task.goal.neg
+
+    def __call__(self, state: int) -> float:
+        return self.evaluate(state)[0]
+
+    def evaluate(self, state: int) -> tuple[float, set[int]]:
+        h, helpful = self._core.evaluate(state.to_bytes(self.nbytes, "little"))
+        if h < 0:
+            return INF, set()
+        # A negative goal atom that holds needs at least one more action (as relaxed.FF).
+        return float(h + bool(state & self.goal_neg)), set(helpful)
+
+
+def make_ff(task: Task) -> CompiledFF | FF:
+    """The fastest FF kernel available (TERIYAKI_FF=numpy forces the numpy one)."""
+    if FFCore is not None and os.environ.get("TERIYAKI_FF", "auto") != "numpy":
+        return CompiledFF(task)
+    return FF(task)
+
+
+def _csr(lists: list[list[int]]) -> tuple[array, array]:
+    starts, flat = array("i", [0]), array("i")
+    for items in lists:
+        flat.extend(items)
+        starts.append(len(flat))
+    return starts, flat
