@@ -2,7 +2,7 @@
 
     python benchmarks/engine_scale.py [--domains ...] [--splits easy medium hard] [--tasks p01] [--every 3]
                                       [--limit 60] [--memory-gib 8]
-    python benchmarks/engine_scale.py --render      # docs/engine_scale.md from the results file
+    python benchmarks/engine_scale.py --render      # docs/engine_scale_table.md from the results file
 
 Each task runs in its own process under the wall-clock and memory limits (RLIMIT_AS); the process prints
 one line per finished phase, so a task that is killed still says how far it got. Results are appended to
@@ -22,7 +22,7 @@ from pathlib import Path
 
 IPC = Path(os.environ.get("TERIYAKI_IPC2023", "../shared/ipc2023-learning"))
 RESULTS = Path(__file__).resolve().parents[1] / "reports" / "engine_scale.jsonl"
-DOC = Path(__file__).resolve().parents[1] / "docs" / "engine_scale.md"
+DOC = Path(__file__).resolve().parents[1] / "docs" / "engine_scale_table.md"
 DOMAINS = ["blocksworld", "childsnack", "ferry", "floortile", "miconic", "rovers", "satellite", "sokoban",
            "spanner", "transport"]
 PHASES = ["parse", "ground", "first_successor", "ff_setup"]

@@ -14,87 +14,16 @@ import contextlib
 import copy
 import dataclasses
 import gc
-from collections import Counter
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import NewType
 
-from .grounding import GFALSE, GTRUE, Grounder, StaticIndex, conjuncts, evaluate
-from .syntax import (
-    ActionSchema,
-    And,
-    Atom,
-    DomainModel,
-    Effect,
-    Eq,
-    Formula,
-    Not,
-    ProblemModel,
-    Quantified,
-    load_domain,
-    load_problem,
-)
+from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
+from .grounding import Grounder, StaticIndex, conjuncts, evaluate
+from .syntax import And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, load_domain, load_problem
 
 State = NewType("State", int)
 _SUCCESSOR_CACHE_LIMIT = 2_000_000  # states; ~0.5 GB for joint_bar, whose whole space is ~3e5 states
-
-
-class Condition:
-    """A ground condition: positive/negative literal masks plus, only when needed, a general formula."""
-
-    __slots__ = ("pos", "neg", "rest")
-
-    def __init__(self, g: tuple) -> None:
-        self.pos = self.neg = 0
-        rest = []
-        for c in (g[1] if g[0] == "and" else (g,)) if g != GTRUE else ():
-            if c[0] == "atom":
-                self.pos |= 1 << c[1]
-            elif c[0] == "not" and c[1][0] == "atom":
-                self.neg |= 1 << c[1][1]
-            else:
-                rest.append(c)
-        self.rest: tuple | None = ("and", tuple(rest)) if rest else None
-
-    def holds(self, s: int) -> bool:
-        return (s & self.pos) == self.pos and not s & self.neg and (self.rest is None or evaluate(self.rest, s))
-
-
-class CondEffect:
-    __slots__ = ("cond", "add", "delete")
-
-    def __init__(self, cond: Condition, add: int, delete: int) -> None:
-        self.cond, self.add, self.delete = cond, add, delete
-
-
-class GroundAction:
-    """One applicable-in-principle instance of an action schema."""
-
-    __slots__ = ("id", "name", "args", "pre", "add", "delete", "cond_effects", "_trigger_mask", "_triggered",
-                 "_always")
-
-    def __init__(self, id: int, name: str, args: tuple[str, ...], pre: Condition, add: int, delete: int,
-                 cond_effects: list[CondEffect]) -> None:
-        self.id, self.name, self.args, self.pre = id, name, args, pre
-        self.add, self.delete, self.cond_effects = add, delete, cond_effects
-        # Index conditional effects by one positive atom of their condition, so that `apply` only
-        # looks at the few whose trigger is true (joint_bar: 48 effects, 2 triggers true per state).
-        self._trigger_mask = 0
-        self._triggered: dict[int, list[CondEffect]] = {}
-        self._always: list[CondEffect] = []
-        for ce in cond_effects:
-            if ce.cond.pos:
-                bit = ce.cond.pos & -ce.cond.pos
-                self._trigger_mask |= bit
-                self._triggered.setdefault(bit, []).append(ce)
-            else:
-                self._always.append(ce)
-
-    def __str__(self) -> str:
-        return "(" + " ".join((self.name, *self.args)) + ")"
-
-    def __repr__(self) -> str:
-        return f"GroundAction{self}"
 
 
 class Task:
@@ -254,25 +183,6 @@ def _intern(atoms: list[tuple[str, ...]], index: dict[tuple[str, ...], int], ato
     return i
 
 
-def _variables(e: Effect) -> set[str]:
-    """Variables an effect mentions (its own quantified ones included)."""
-    found = set(e.atom.args)
-    stack: list[Formula] = [e.condition]
-    while stack:
-        f = stack.pop()
-        if isinstance(f, Atom):
-            found.update(f.args)
-        elif isinstance(f, Eq):
-            found.update((f.left, f.right))
-        elif isinstance(f, Not):
-            stack.append(f.arg)
-        elif isinstance(f, Quantified):
-            stack.append(f.body)
-        else:
-            stack.extend(f.args)
-    return {v for v in found if v.startswith("?")}
-
-
 def _show(f: Formula, b: dict[str, str]) -> str:
     if isinstance(f, Atom):
         return str(Atom(f.pred, tuple(b.get(a, a) for a in f.args)))
@@ -307,97 +217,15 @@ class _GroundActions:
         self.static_index = StaticIndex(task.static_facts)
         self.grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id)
         self.actions: list[GroundAction] = []
+        grounder = ActionGrounder(self.grounder, self.atom_id)
         for schema in task.domain.actions.values():
-            self._ground_schema(schema)
+            grounder.ground(schema, self.actions)
         self.action_index = {(a.name, a.args): a for a in self.actions}
-        self.generator = _SuccessorGenerator(self.actions)
+        self.generator = SuccessorGenerator(self.actions, len(self.atoms))
         self.successor_cache: dict[int, tuple[int, ...]] = {}
 
     def atom_id(self, atom: tuple[str, ...]) -> int:
         return _intern(self.atoms, self.atom_index, atom)
-
-    def _ground_schema(self, schema: ActionSchema) -> None:
-        g = self.grounder
-        # An effect's grounding depends only on the parameters it mentions: ground it once per
-        # distinct value of those (joint_bar MACRO: 3 forall groundings per schema instead of 288).
-        params = [p for p, _ in schema.parameters]
-        effect_plans = [(e, [p for p in params if p in _variables(e)], {}) for e in schema.effects]
-        for b in g.bindings(schema.parameters, schema.precondition, {}):
-            pre = g.ground(schema.precondition, b)
-            if pre == GFALSE:
-                continue
-            add = delete = 0
-            conditional: dict[tuple, list[int]] = {}
-            for e, outer, cache in effect_plans:
-                key = tuple(b[v] for v in outer)
-                ground = cache.get(key)
-                if ground is None:
-                    ground = cache[key] = self._ground_effect(e, b)
-                for cond, bit in ground:
-                    if cond == GTRUE:
-                        add, delete = (add | bit, delete) if e.is_add else (add, delete | bit)
-                    else:
-                        slot = conditional.setdefault(cond, [0, 0])
-                        slot[0 if e.is_add else 1] |= bit
-            effects = [CondEffect(Condition(c), a, d) for c, (a, d) in conditional.items()]
-            args = tuple(b[p] for p, _ in schema.parameters)
-            self.actions.append(GroundAction(len(self.actions), schema.name, args, Condition(pre), add, delete,
-                                             effects))
-
-    def _ground_effect(self, e: Effect, b: dict[str, str]) -> list[tuple[tuple, int]]:
-        out = []
-        for b2 in self.grounder.bindings(e.variables, e.condition, b) if e.variables else (b,):
-            cond = self.grounder.ground(e.condition, b2)
-            if cond != GFALSE:
-                out.append((cond, 1 << self.atom_id((e.atom.pred, *(b2.get(x, x) for x in e.atom.args)))))
-        return out
-
-
-class _SuccessorGenerator:
-    """A trie over positive precondition atoms (cf. Fast Downward's successor generator).
-
-    Atoms required by many actions sit near the root, so one membership test discards a whole
-    subtree; on joint_bar MACRO a state visits a few dozen nodes instead of testing ~1200 actions.
-    """
-
-    __slots__ = ("root",)
-
-    def __init__(self, actions: list[GroundAction]) -> None:
-        counts: Counter[int] = Counter()
-        for a in actions:
-            counts.update(_bits(a.pre.pos))
-        rank = {bit: (-n, bit) for bit, n in counts.items()}
-        items = [(sorted(_bits(a.pre.pos), key=rank.__getitem__), a) for a in actions]
-        self.root = self._build(items, 0)
-
-    def _build(self, items: list[tuple[list[int], GroundAction]], depth: int) -> tuple:
-        sure, check, groups = [], [], {}
-        for bits, a in items:
-            if len(bits) == depth:
-                (check if a.pre.neg or a.pre.rest is not None else sure).append(a)
-            else:
-                groups.setdefault(bits[depth], []).append((bits, a))
-        children = tuple((bit, self._build(g, depth + 1)) for bit, g in groups.items())
-        return (tuple(sure), tuple(check), children)
-
-    def applicable(self, s: int) -> list[GroundAction]:
-        out: list[GroundAction] = []
-        stack = [self.root]
-        while stack:
-            sure, check, children = stack.pop()
-            out.extend(sure)
-            for a in check:
-                if not s & a.pre.neg and (a.pre.rest is None or evaluate(a.pre.rest, s)):
-                    out.append(a)
-            for bit, child in children:
-                if s & bit:
-                    stack.append(child)
-        out.sort(key=_action_id)
-        return out
-
-
-def _action_id(a: GroundAction) -> int:
-    return a.id
 
 
 def atom_ids(mask: int) -> list[int]:
@@ -407,13 +235,4 @@ def atom_ids(mask: int) -> list[int]:
         low = mask & -mask
         out.append(low.bit_length() - 1)
         mask ^= low
-    return out
-
-
-def _bits(mask: int) -> list[int]:
-    out = []
-    while mask:
-        bit = mask & -mask
-        out.append(bit)
-        mask ^= bit
     return out

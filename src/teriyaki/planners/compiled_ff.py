@@ -3,7 +3,7 @@
 Same operators, costs, tie-breaking and results as `relaxed.FF` (tests/test_compiled_ff.py compares them
 state by state on all ten IPC domains); per state it runs a generalised Dijkstra that stops once every
 goal atom's cost is final, instead of numpy passes over every operator per relaxed layer: 9.3 ms -> see
-docs/search_core.md for the measured rates. `make_ff(task)` picks the kernel: the compiled one when the
+docs/hard_sizes.md for the measured rates. `make_ff(task)` picks the kernel: the compiled one when the
 extension was built at install time (a C compiler was there), else numpy; TERIYAKI_FF=numpy forces numpy.
 """
 

@@ -25,9 +25,9 @@ def relaxed_operators(task: Task) -> tuple[list[list[int]], list[list[int]], lis
     ground action and one more per conditional effect (action preconditions + effect condition)."""
     pre_lists, adds, owner = [], [], []
     for a in task.actions:
-        base = atom_ids(a.pre.pos)
+        base = list(a.pre_atoms)
         pre_lists.append(base)
-        adds.append(atom_ids(a.add))
+        adds.append(list(a.add_atoms))
         owner.append(a.id)
         for ce in a.cond_effects:
             pre_lists.append(sorted(set(base) | set(atom_ids(ce.cond.pos))))
