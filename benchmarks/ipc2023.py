@@ -77,7 +77,8 @@ def learn(domain: str, budget: float, teacher_time: float, memory_gib: float) ->
                       "output": out.strip().splitlines()[-2:]}), flush=True)
 
 
-def plan_one(domain: str, task_file: Path, planner: str, limit: float, memory_gib: float) -> dict:
+def plan_one(domain: str, task_file: Path, planner: str, limit: float, memory_gib: float,
+             val_every_plan: bool = False) -> dict:
     with tempfile.TemporaryDirectory(prefix="ipc-") as tmp:
         plan = Path(tmp) / "plan"
         dom = IPC / domain / "domain.pddl"
@@ -111,9 +112,9 @@ def plan_one(domain: str, task_file: Path, planner: str, limit: float, memory_gi
                 row["first_cost"] = info.get("first_steps")
                 if info.get("first_plan_s") is not None:  # PLAN.1 was written this long after start-up
                     row["first_plan_s"] = round(seconds - info.get("seconds", 0) + info["first_plan_s"], 3)
-            if planner not in _val_done.setdefault(domain, set()):  # VAL on the first plan per domain and planner
+            if val_every_plan or planner not in _val_done.setdefault(domain, set()):  # VAL: first plan per domain
                 row["val"] = val_check(dom, task_file, plan_file)
-                _val_done[domain].add(planner)
+                _val_done.setdefault(domain, set()).add(planner)
         else:
             row["error"] = "timeout" if code is None else (out.strip().splitlines() or ["?"])[-1][:200]
         return row

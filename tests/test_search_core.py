@@ -67,3 +67,23 @@ def test_ff_plans_on_the_compiled_kernel_are_valid(domain: str) -> None:
     result = PLANNERS["ff"](task, time_limit=60)
     assert result.plan is not None and result.stats["kernel"] == "c"
     assert validate(task, [Step(a.name, a.args) for a in result.plan]).valid
+
+
+def test_a_missing_compiled_kernel_is_a_one_line_error(tmp_path) -> None:
+    import os
+    import subprocess
+    import sys
+
+    from test_relaxed import IPC
+
+    task = IPC / "ferry" / "testing" / "easy" / "p01.pddl"
+    if not task.exists():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    # The extension made unimportable, as on a machine that had no C compiler at install time.
+    code = ("import sys; sys.modules['teriyaki.planners._ffcore'] = None; from teriyaki.cli import main; "
+            "sys.exit(main(sys.argv[1:]))")
+    args = [sys.executable, "-c", code, "solve", str(IPC / "ferry" / "domain.pddl"), str(task), "--planner", "ff"]
+    forced = subprocess.run(args, capture_output=True, text=True, timeout=120, env={**os.environ, "TERIYAKI_FF": "c"})
+    assert forced.returncode == 2 and forced.stderr.count("\n") == 1 and "_ffcore" in forced.stderr
+    fallback = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    assert fallback.returncode == 0 and "numpy FF kernel" in fallback.stderr

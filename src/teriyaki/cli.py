@@ -107,7 +107,8 @@ def _cmd_solve(args: argparse.Namespace) -> int:
     sys.stdout.write(format_plan(result.plan))
     if args.output:
         write_plan(args.output, result.plan)
-    print(f"{args.planner}: {len(result.plan)} steps, {result.seconds:.3f} s, {result.expanded} expanded",
+    kernel = f", {result.stats['kernel']} FF kernel" if "kernel" in result.stats else ""
+    print(f"{args.planner}: {len(result.plan)} steps, {result.seconds:.3f} s, {result.expanded} expanded{kernel}",
           file=sys.stderr)
     return 0
 

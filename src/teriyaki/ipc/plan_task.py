@@ -41,11 +41,12 @@ class TaskResult:
 
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
               time_limit: float = 1800.0, fallback: str | None = "ff", improve_time: float = 0.1,
-              improve_share_of: float | None = None) -> TaskResult:
+              improve_share_of: float | None = None, policy_share: float = 0.5) -> TaskResult:
     """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
     user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
-    state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2,
-    ... and the last one counts for quality; the first one for the agile score)."""
+    state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2, ... and the last one
+    counts for quality; the first one for the agile score). With a fallback, the greedy policy takes steps for at
+    most `policy_share` of the time left after loading; the search and the fallback go on from its last state."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_relational(dk)
@@ -58,6 +59,8 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     planner = RelationalPlanner(net, fallback=fallback, search_expansions=10**9,
                                 search_time_limit=min(remaining / 10, 60.0), fallback_time_limit=remaining / 2,
                                 deadline=deadline)
+    if fallback is not None:
+        planner.policy_deadline = time.perf_counter() + policy_share * remaining
     stream = planner.plan(task)
     plan = list(stream)
     s = stream.summary

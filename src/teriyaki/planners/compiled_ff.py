@@ -4,7 +4,7 @@ Same operators, costs, tie-breaking and results as `relaxed.FF` (tests/test_comp
 state by state on all ten IPC domains); per state it runs a generalised Dijkstra that stops once every
 goal atom's cost is final, instead of numpy passes over every operator per relaxed layer: 9.3 ms -> see
 docs/hard_sizes.md for the measured rates. `make_ff(task)` picks the kernel: the compiled one when the
-extension was built at install time (a C compiler was there), else numpy; TERIYAKI_FF=numpy forces numpy.
+extension was built at install time (a C compiler was there), else numpy; TERIYAKI_FF=c|numpy forces one.
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ class CompiledFF:
 
     def __init__(self, task: Task) -> None:
         if FFCore is None:
-            raise TeriyakiError("the compiled FF kernel is not built (reinstall with a C compiler: pip install -e .)")
+            raise TeriyakiError("the compiled FF kernel (teriyaki.planners._ffcore) is not built: reinstall with a "
+                                "C compiler present (pip install -e .), or set TERIYAKI_FF=numpy")
         pre_lists, adds, owner = relaxed_operators(task)
         self.n = len(task.atoms)
         self.nbytes = (self.n + 7) // 8
@@ -54,8 +55,12 @@ class CompiledFF:
 
 
 def make_ff(task: Task) -> CompiledFF | FF:
-    """The fastest FF kernel available (TERIYAKI_FF=numpy forces the numpy one)."""
-    if FFCore is not None and os.environ.get("TERIYAKI_FF", "auto") != "numpy":
+    """The FF kernel TERIYAKI_FF asks for: `auto` (default: compiled where built, else numpy), `c` (compiled,
+    an error where it was not built) or `numpy`."""
+    choice = os.environ.get("TERIYAKI_FF", "auto")
+    if choice not in ("auto", "c", "numpy"):
+        raise TeriyakiError(f"TERIYAKI_FF={choice!r}: expected auto, c or numpy")
+    if choice == "c" or (choice == "auto" and FFCore is not None):
         return CompiledFF(task)
     return FF(task)
 

@@ -62,6 +62,9 @@ class RelationalStream(PlanStream):
                 if p.deadline is not None and time.perf_counter() > p.deadline:
                     s.stop_reason = "time-limit"
                     break
+                if p.policy_deadline is not None and time.perf_counter() > p.policy_deadline:
+                    s.stop_reason = "policy-time"  # the search and the fallback go on from here
+                    break
                 options = [a for a in task.applicable_actions(self.state) if task.apply(self.state, a) not in visited]
                 if not options:
                     s.stop_reason = "stalled"
@@ -104,6 +107,9 @@ class RelationalPlanner:
         self.fallback_time_limit = fallback_time_limit
         self.tag = tag
         self.deadline = deadline  # time.perf_counter() value after which no phase starts or goes on
+        # after which the greedy policy takes no more steps (plan-task: a policy whose steps cost ~0.6 s on a
+        # hard task must leave time for the search that continues from where it stopped)
+        self.policy_deadline: float | None = None
         self._graphs: dict[int, TaskGraphs] = {}
 
     @classmethod
@@ -134,14 +140,26 @@ class RelationalPlanner:
         return self.net.action_scores(b, h, ctx)
 
     @torch.no_grad()
-    def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64) -> list[float]:
-        """Values of many states, `chunk` graphs per forward pass (a childsnack state has thousands of
-        successors: one batch of all of them would take gigabytes)."""
+    def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64,
+                     max_atoms: int = 200_000, deadline: float | None = None) -> list[float] | None:
+        """Values of many states, at most `chunk` graphs and `max_atoms` atoms per forward pass: a childsnack
+        state has thousands of successors, and a rovers hard state is a graph of 46,000 atoms (64 of them in
+        one batch took 8 GB). None if `deadline` (time.perf_counter) passes first: the 366 successors of one
+        rovers hard state take ~45 s."""
         out: list[float] = []
-        for i in range(0, len(states), chunk):
-            b = collate([graphs.encode(s) for s in states[i:i + chunk]])
-            h, ctx = self.net.embed(b)
-            out += self.net.values(b, h, ctx).tolist()
+        batch: list = []
+        atoms = 0
+        for i, s in enumerate(states):
+            g = graphs.encode(s)
+            batch.append(g)
+            atoms += sum(len(codes) for codes, _ in g.atoms.values())
+            if len(batch) == chunk or atoms >= max_atoms or i == len(states) - 1:
+                if deadline is not None and time.perf_counter() > deadline:
+                    return None
+                b = collate(batch)
+                h, ctx = self.net.embed(b)
+                out += self.net.values(b, h, ctx).tolist()
+                batch, atoms = [], 0
         return out
 
     def value_search(self, task: Task, graphs: TaskGraphs, start: int,
@@ -169,6 +187,9 @@ class RelationalPlanner:
                     parent[t] = (s, a)
                     new.append(t)
             if new:
-                for t, v in zip(new, self.state_values(graphs, new)):
+                values = self.state_values(graphs, new, deadline=deadline)
+                if values is None:
+                    return None
+                for t, v in zip(new, values):
                     heapq.heappush(frontier, (v, g + 1, next(counter), t))
         return None
