@@ -15,8 +15,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..model.relational import RelationalPlanner, load_relational
-from ..model.relational.planner import RelationalSummary
+from ..model.relational.numpy_net import load_numpy_relational
+from ..model.relational.planner import RelationalPlanner, RelationalSummary
 from ..pddl import GroundAction, Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
@@ -49,7 +49,7 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     most `policy_share` of the time left after loading; the search and the fallback go on from its last state."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
-    net, _ = load_relational(dk)
+    net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up
     domain = load_domain(domain_file)
     net.vocab.check_domain(domain, str(dk))
     task = Task(domain, load_problem(task_file, domain))

@@ -13,14 +13,16 @@ predicate `p+` with the same colours, unless it is cyclic in the task (`angle-be
 message then travels a whole tower in one hop, which is what blocksworld's "is everything under me
 in place" needs (Stahlberg, Bonet & Geffner add such closures for the same reason).
 
-Everything here is plain tensors; `collate` concatenates graphs into one batch with index offsets.
+Everything here is plain numpy int64 arrays (no torch: planning with the numpy forward pass never imports
+it); `collate` concatenates graphs into one batch with index offsets; the torch network converts a batch
+without copying (`torch.from_numpy`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-import torch
+import numpy as np
 
 from ...pddl import DomainModel, GroundAction, Task, TeriyakiError, atom_ids
 
@@ -77,16 +79,16 @@ class Vocabulary:
 class Graph:
     """One state: objects (type ids), atoms grouped by arity (codes + argument object indices)."""
 
-    types: torch.Tensor  # (n_objects,)
-    atoms: dict[int, tuple[torch.Tensor, torch.Tensor]]  # arity >= 1 -> (codes (N,), args (N, arity))
-    nullary: torch.Tensor  # codes of the true nullary atoms (and nullary goals)
+    types: np.ndarray  # (n_objects,)
+    atoms: dict[int, tuple[np.ndarray, np.ndarray]]  # arity >= 1 -> (codes (N,), args (N, arity))
+    nullary: np.ndarray  # codes of the true nullary atoms (and nullary goals)
 
 
 @dataclass
 class ActionSet:
     """The applicable actions of one state, grouped by schema: positions in the list + argument objects."""
 
-    by_schema: dict[str, tuple[torch.Tensor, torch.Tensor]]
+    by_schema: dict[str, tuple[np.ndarray, np.ndarray]]
     count: int
 
 
@@ -99,7 +101,7 @@ class TaskGraphs:
         names = list(task.objects)
         self.obj_index = {o: i for i, o in enumerate(names)}
         try:
-            self.types = torch.tensor([vocab.type_index[task.objects[o]] for o in names], dtype=torch.long)
+            self.types = np.array([vocab.type_index[task.objects[o]] for o in names], dtype=np.int64)
         except KeyError as e:
             raise TeriyakiError(f"{task.problem.file}: object type {e.args[0]} unknown to the model") from None
         self._atom_args: dict[int, tuple[str, tuple[int, ...]]] = {}
@@ -152,9 +154,9 @@ class TaskGraphs:
             codes, arg_rows = by_arity.setdefault(len(args), ([], []))
             codes.append(c)
             arg_rows.append(args)
-        return Graph(self.types, {k: (torch.tensor(c, dtype=torch.long), torch.tensor(a, dtype=torch.long))
+        return Graph(self.types, {k: (np.array(c, dtype=np.int64), np.array(a, dtype=np.int64))
                                   for k, (c, a) in sorted(by_arity.items())},
-                     torch.tensor(nullary, dtype=torch.long))
+                     np.array(nullary, dtype=np.int64))
 
     def actions(self, actions: list[GroundAction]) -> ActionSet:
         groups: dict[str, tuple[list[int], list[tuple[int, ...]]]] = {}
@@ -162,8 +164,8 @@ class TaskGraphs:
             positions, rows = groups.setdefault(a.name, ([], []))
             positions.append(pos)
             rows.append(tuple(self.obj_index[o] for o in a.args))
-        return ActionSet({name: (torch.tensor(p, dtype=torch.long),
-                                 torch.tensor(r, dtype=torch.long).reshape(len(p), -1))
+        return ActionSet({name: (np.array(p, dtype=np.int64),
+                                 np.array(r, dtype=np.int64).reshape(len(p), -1))
                           for name, (p, r) in groups.items()}, len(actions))
 
 
@@ -171,33 +173,33 @@ class TaskGraphs:
 class Batch:
     """Several graphs (and optionally their action sets) as one disjoint graph."""
 
-    types: torch.Tensor
-    graph_of_object: torch.Tensor
-    atoms: dict[int, tuple[torch.Tensor, torch.Tensor]]
-    nullary: torch.Tensor
-    graph_of_nullary: torch.Tensor
+    types: np.ndarray
+    graph_of_object: np.ndarray
+    atoms: dict[int, tuple[np.ndarray, np.ndarray]]
+    nullary: np.ndarray
+    graph_of_nullary: np.ndarray
     n_graphs: int
-    actions: dict[str, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]  # schema -> (positions, args, graph)
+    actions: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]  # schema -> (positions, args, graph)
     n_actions: int
     action_offsets: list[int]
 
 
 def collate(graphs: list[Graph], action_sets: list[ActionSet] | None = None) -> Batch:
     types, owner, nullary, nullary_owner = [], [], [], []
-    atoms: dict[int, tuple[list[torch.Tensor], list[torch.Tensor]]] = {}
+    atoms: dict[int, tuple[list[np.ndarray], list[np.ndarray]]] = {}
     actions: dict[str, tuple[list, list, list]] = {}
     offset = a_offset = 0
     a_offsets = []
     for gi, g in enumerate(graphs):
         n = len(g.types)
         types.append(g.types)
-        owner.append(torch.full((n,), gi, dtype=torch.long))
+        owner.append(np.full((n,), gi, dtype=np.int64))
         for k, (codes, args) in g.atoms.items():
             c, a = atoms.setdefault(k, ([], []))
             c.append(codes)
             a.append(args + offset)
         nullary.append(g.nullary)
-        nullary_owner.append(torch.full((len(g.nullary),), gi, dtype=torch.long))
+        nullary_owner.append(np.full((len(g.nullary),), gi, dtype=np.int64))
         if action_sets is not None:
             aset = action_sets[gi]
             a_offsets.append(a_offset)
@@ -205,13 +207,13 @@ def collate(graphs: list[Graph], action_sets: list[ActionSet] | None = None) -> 
                 p, a, o = actions.setdefault(name, ([], [], []))
                 p.append(pos + a_offset)
                 a.append(args + offset)
-                o.append(torch.full((len(pos),), gi, dtype=torch.long))
+                o.append(np.full((len(pos),), gi, dtype=np.int64))
             a_offset += aset.count
         offset += n
-    return Batch(torch.cat(types), torch.cat(owner),
-                 {k: (torch.cat(c), torch.cat(a)) for k, (c, a) in atoms.items()},
-                 torch.cat(nullary), torch.cat(nullary_owner), len(graphs),
-                 {name: (torch.cat(p), torch.cat(a), torch.cat(o)) for name, (p, a, o) in actions.items()},
+    cat = np.concatenate
+    return Batch(cat(types), cat(owner), {k: (cat(c), cat(a)) for k, (c, a) in atoms.items()},
+                 cat(nullary), cat(nullary_owner), len(graphs),
+                 {name: (cat(p), cat(a), cat(o)) for name, (p, a, o) in actions.items()},
                  a_offset, a_offsets)
 
 

@@ -49,10 +49,12 @@ class RelationalNet(nn.Module):
     def embed(self, b: Batch) -> tuple[torch.Tensor, torch.Tensor]:
         """Object embeddings (n_objects, d) and per-graph context (n_graphs, 2d)."""
         d = self.cfg.hidden
-        h = self.type_emb(b.types)
-        nullary = torch.zeros(b.n_graphs, d).index_add_(0, b.graph_of_nullary, self.code_emb(b.nullary))
-        nullary_per_object = nullary[b.graph_of_object]
-        inputs = [(k, self.code_emb(codes), args) for k, (codes, args) in b.atoms.items()]
+        t = torch.from_numpy  # the batch's arrays, without a copy
+        h = self.type_emb(t(b.types))
+        nullary = torch.zeros(b.n_graphs, d).index_add_(0, t(b.graph_of_nullary), self.code_emb(t(b.nullary)))
+        graph_of_object = t(b.graph_of_object)
+        nullary_per_object = nullary[graph_of_object]
+        inputs = [(k, self.code_emb(t(codes)), t(args)) for k, (codes, args) in b.atoms.items()]
         for _ in range(self.cfg.iterations):
             msgs, targets = [], []
             for k, code, args in inputs:
@@ -65,7 +67,7 @@ class RelationalNet(nn.Module):
                 agg = agg.scatter_reduce(0, t.unsqueeze(1).expand(-1, d), m, reduce="amax", include_self=False)
             h = self.norm(h + self.update(torch.cat((h, agg, nullary_per_object), dim=1)))
         pooled = torch.full((b.n_graphs, d), -1e4).scatter_reduce(
-            0, b.graph_of_object.unsqueeze(1).expand(-1, d), h, reduce="amax", include_self=True)
+            0, graph_of_object.unsqueeze(1).expand(-1, d), h, reduce="amax", include_self=True)
         return h, torch.cat((pooled, nullary), dim=1)
 
     def action_scores(self, b: Batch, h: torch.Tensor, context: torch.Tensor) -> torch.Tensor:
@@ -73,11 +75,12 @@ class RelationalNet(nn.Module):
         scores = torch.zeros(b.n_actions)
         for name, (pos, args, graph) in b.actions.items():
             k = args.shape[1]
-            x = torch.cat((h[args].reshape(len(args), k * self.cfg.hidden), context[graph]), dim=1)
-            scores = scores.index_put((pos,), self.heads[name](x).squeeze(1))
+            x = torch.cat((h[torch.from_numpy(args)].reshape(len(args), k * self.cfg.hidden),
+                           context[torch.from_numpy(graph)]), dim=1)
+            scores = scores.index_put((torch.from_numpy(pos),), self.heads[name](x).squeeze(1))
         return scores
 
     def values(self, b: Batch, h: torch.Tensor, context: torch.Tensor) -> torch.Tensor:
         """Estimated steps to the goal per graph: a sum over objects (distances grow with size)."""
-        total = torch.zeros(b.n_graphs, self.cfg.hidden).index_add_(0, b.graph_of_object, h)
+        total = torch.zeros(b.n_graphs, self.cfg.hidden).index_add_(0, torch.from_numpy(b.graph_of_object), h)
         return self.value_head(torch.cat((total / 8.0, context), dim=1)).squeeze(1)

@@ -9,6 +9,7 @@ This is the state-fed setting: the engine gives the model the state before each 
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import itertools
 import time
@@ -16,13 +17,9 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-import torch
-
 from ...pddl import GroundAction, Task, TeriyakiError
 from ..planner import PlanStream, PlanSummary
-from .checkpoint import load_relational
 from .graph import TaskGraphs, collate
-from .network import RelationalNet
 
 
 @dataclass
@@ -70,7 +67,7 @@ class RelationalStream(PlanStream):
                     s.stop_reason = "stalled"
                     break
                 scores = p.action_scores(graphs, self.state, options)
-                action = options[int(torch.argmax(scores))]
+                action = options[int(scores.argmax())]
                 s.model_actions += 1
                 yield self._emit(action, t0)
                 visited.add(self.state)
@@ -93,9 +90,10 @@ class RelationalStream(PlanStream):
 
 
 class RelationalPlanner:
-    """Plans any problem of the model's domain, with any objects and any number of them."""
+    """Plans any problem of the model's domain, with any objects and any number of them. `net` is the torch
+    `RelationalNet` or its numpy forward pass (`NumpyRelationalNet`: no torch import), with the same methods."""
 
-    def __init__(self, net: RelationalNet, fallback: str | None = "gbfs", search: bool = True,
+    def __init__(self, net: object, fallback: str | None = "gbfs", search: bool = True,
                  max_steps: int | None = None, search_expansions: int = 5000, search_time_limit: float = 60.0,
                  fallback_time_limit: float | None = 60.0, iterations: int | None = None, tag: str = "",
                  deadline: float | None = None) -> None:
@@ -117,7 +115,9 @@ class RelationalPlanner:
         if not mask:
             raise TeriyakiError(f"{path}: a relational model only scores applicable actions; --no-mask is for "
                                 "sequence models")
-        net, meta = load_relational(path)
+        from .numpy_net import load_numpy_relational  # inference needs no torch
+
+        net, meta = load_numpy_relational(path)
         return cls(net, tag=meta.get("tag", ""), **kw)
 
     def graphs(self, task: Task) -> TaskGraphs:
@@ -133,13 +133,13 @@ class RelationalPlanner:
         self.graphs(task)  # a wrong domain fails here, before any action
         return RelationalStream(self, task, state)
 
-    @torch.no_grad()
-    def action_scores(self, graphs: TaskGraphs, state: int, actions: list[GroundAction]) -> torch.Tensor:
+    def action_scores(self, graphs: TaskGraphs, state: int, actions: list[GroundAction]):
+        """One score per action (a numpy array, or a torch tensor with the torch network)."""
         b = collate([graphs.encode(state)], [graphs.actions(actions)])
-        h, ctx = self.net.embed(b)
-        return self.net.action_scores(b, h, ctx)
+        with _inference(self.net):
+            h, ctx = self.net.embed(b)
+            return self.net.action_scores(b, h, ctx)
 
-    @torch.no_grad()
     def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64,
                      max_atoms: int = 200_000, deadline: float | None = None) -> list[float] | None:
         """Values of many states, at most `chunk` graphs and `max_atoms` atoms per forward pass: a childsnack
@@ -157,8 +157,9 @@ class RelationalPlanner:
                 if deadline is not None and time.perf_counter() > deadline:
                     return None
                 b = collate(batch)
-                h, ctx = self.net.embed(b)
-                out += self.net.values(b, h, ctx).tolist()
+                with _inference(self.net):
+                    h, ctx = self.net.embed(b)
+                    out += self.net.values(b, h, ctx).tolist()
                 batch, atoms = [], 0
         return out
 
@@ -193,3 +194,12 @@ class RelationalPlanner:
                 for t, v in zip(new, values):
                     heapq.heappush(frontier, (v, g + 1, next(counter), t))
         return None
+
+
+def _inference(net: object) -> contextlib.AbstractContextManager:
+    """torch.no_grad() for the torch network (imported only when that is the network), nothing for numpy."""
+    if type(net).__module__.endswith("numpy_net"):
+        return contextlib.nullcontext()
+    import torch
+
+    return torch.no_grad()

@@ -85,7 +85,7 @@ def batch_losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor,
     scores = net.action_scores(b, h, ctx)
     owner = torch.zeros(b.n_actions, dtype=torch.long)
     for pos, _, graph in b.actions.values():
-        owner[pos] = graph
+        owner[torch.from_numpy(pos)] = torch.from_numpy(graph)
     has = [i for i, x in enumerate(batch) if x.target >= 0]
     policy = torch.zeros(())
     correct = 0

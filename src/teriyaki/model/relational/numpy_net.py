@@ -1,0 +1,129 @@
+"""The relational network's forward pass in numpy, for planning without importing torch.
+
+`import torch` is ~2 s of a cold `teriyaki plan-task`, while a greedy plan of an easy IPC task takes tens of
+milliseconds: the competition's agile score counts a first plan within 1 s fully. Same arithmetic as
+`network.RelationalNet` (float32, the same layer norm, max aggregation, heads) from the same safetensors
+weights; tests check that both give the same scores and values and the same plans. Training stays on torch.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from safetensors import safe_open
+
+from ...pddl import TeriyakiError
+from .graph import Batch, Vocabulary
+
+
+def _layer_norm(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
+    mu = x.mean(-1, keepdims=True)
+    var = ((x - mu) ** 2).mean(-1, keepdims=True)
+    return (x - mu) / np.sqrt(var + 1e-5) * w + b
+
+
+class _MLP:
+    """Linear -> ReLU -> Linear, as `network._mlp`."""
+
+    def __init__(self, w: dict[str, np.ndarray], prefix: str) -> None:
+        self.w1, self.b1 = w[f"{prefix}.0.weight"].T.copy(), w[f"{prefix}.0.bias"]
+        self.w2, self.b2 = w[f"{prefix}.2.weight"].T.copy(), w[f"{prefix}.2.bias"]
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.maximum(x @ self.w1 + self.b1, 0.0) @ self.w2 + self.b2
+
+
+def _segment_max(values: np.ndarray, segment: np.ndarray, n: int, fill: float) -> np.ndarray:
+    """Row-wise max of `values` per segment id (0..n-1); rows of segments with no value are `fill`."""
+    out = np.full((n, values.shape[1]), fill, dtype=np.float32)
+    if len(segment):
+        order = np.argsort(segment, kind="stable")
+        seg = segment[order]
+        starts = np.flatnonzero(np.r_[True, seg[1:] != seg[:-1]])
+        out[seg[starts]] = np.maximum.reduceat(values[order], starts, axis=0)
+    return out
+
+
+class NumpyRelationalNet:
+    """`embed`, `action_scores` and `values` of `RelationalNet`, returning numpy arrays."""
+
+    def __init__(self, vocab: Vocabulary, hidden: int, iterations: int, weights: dict[str, np.ndarray]) -> None:
+        self.vocab, self.hidden, self.iterations = vocab, hidden, iterations
+        w = {k: v.astype(np.float32) for k, v in weights.items()}
+        self.type_emb, self.code_emb = w["type_emb.weight"], w["code_emb.weight"]
+        self.messages = {int(k.split(".")[1]): _MLP(w, f"messages.{k.split('.')[1]}") for k in w
+                         if k.startswith("messages.") and k.endswith(".0.weight")}
+        self.update = _MLP(w, "update")
+        self.norm_w, self.norm_b = w["norm.weight"], w["norm.bias"]
+        self.heads = {k.split(".")[1]: _MLP(w, f"heads.{k.split('.')[1]}") for k in w
+                      if k.startswith("heads.") and k.endswith(".0.weight")}
+        self.value_head = _MLP(w, "value_head")
+
+    def embed(self, b: Batch) -> tuple[np.ndarray, np.ndarray]:
+        d = self.hidden
+        h = self.type_emb[b.types]
+        nullary = np.zeros((b.n_graphs, d), dtype=np.float32)
+        np.add.at(nullary, b.graph_of_nullary, self.code_emb[b.nullary])
+        nullary_per_object = nullary[b.graph_of_object]
+        # The message MLP's first layer is linear in [code, h_o1, ..., h_ok]: computed as the code's share (once
+        # per code) plus each argument's share (once per object, then gathered), it costs objects x d x 2d per
+        # argument instead of atoms x (k+1)d x 2d (rovers hard p01: 46,000 atoms over 294 objects).
+        inputs = []
+        for k, (codes, args) in b.atoms.items():
+            mlp = self.messages[k]
+            code_share = (self.code_emb @ mlp.w1[:d] + mlp.b1)[codes]
+            inputs.append((k, code_share, args, [mlp.w1[d * (j + 1):d * (j + 2)] for j in range(k)], mlp))
+        targets = np.concatenate([a.reshape(-1) for _, _, a, _, _ in inputs]) if inputs else np.zeros(0, np.int64)
+        for _ in range(self.iterations):
+            msgs = []
+            for _k, code_share, args, shares, mlp in inputs:
+                x = code_share.copy()
+                for j, wj in enumerate(shares):
+                    x += (h @ wj)[args[:, j]]
+                msgs.append((np.maximum(x, 0.0) @ mlp.w2 + mlp.b2).reshape(-1, d))
+            # torch's scatter_reduce(amax, include_self=False) into zeros: objects without a message keep 0
+            agg = _segment_max(np.concatenate(msgs) if msgs else np.zeros((0, d), np.float32), targets, len(h), 0.0)
+            h = _layer_norm(h + self.update(np.concatenate((h, agg, nullary_per_object), axis=1)), self.norm_w,
+                            self.norm_b).astype(np.float32)
+        pooled = np.maximum(_segment_max(h, b.graph_of_object, b.n_graphs, -1e4), -1e4)
+        return h, np.concatenate((pooled, nullary), axis=1)
+
+    def action_scores(self, b: Batch, h: np.ndarray, context: np.ndarray) -> np.ndarray:
+        scores = np.zeros(b.n_actions, dtype=np.float32)
+        for name, (pos, args, graph) in b.actions.items():
+            k = args.shape[1]
+            x = np.concatenate((h[args].reshape(len(args), k * self.hidden), context[graph]), axis=1)
+            scores[pos] = self.heads[name](x)[:, 0]
+        return scores
+
+    def values(self, b: Batch, h: np.ndarray, context: np.ndarray) -> np.ndarray:
+        total = np.zeros((b.n_graphs, self.hidden), dtype=np.float32)
+        np.add.at(total, b.graph_of_object, h)
+        return self.value_head(np.concatenate((total / 8.0, context), axis=1))[:, 0]
+
+    def eval(self) -> NumpyRelationalNet:  # the planner calls net.eval(), as on a torch module
+        return self
+
+
+def load_numpy_relational(path: str | Path) -> tuple[NumpyRelationalNet, dict]:
+    """A single-file DK (`checkpoint.save_dk`) or a model folder, for inference in numpy."""
+    path = Path(path)
+    weights_file = path if path.is_file() else path / "model.safetensors"
+    what = "a teriyaki domain knowledge file" if path.is_file() else "a loadable relational model"
+    if not path.is_file():
+        for name in ("model.safetensors", "config.json"):
+            if not (path / name).exists():
+                raise TeriyakiError(f"{path}: not a teriyaki model (missing {name})")
+    try:
+        with safe_open(str(weights_file), framework="numpy") as f:
+            meta = json.loads((f.metadata() or {})["teriyaki"]) if path.is_file() else \
+                json.loads((path / "config.json").read_text())
+            weights = {k: f.get_tensor(k) for k in f.keys()}
+        cfg = meta["relational"]
+        return NumpyRelationalNet(Vocabulary.from_dict(meta["vocab"]), cfg["hidden"], cfg["iterations"],
+                                  weights), meta
+    except Exception as e:  # noqa: BLE001 (safetensors' own error type included: any failure is a bad file)
+        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        raise TeriyakiError(f"{path}: not {what} ({first})") from None
