@@ -120,10 +120,15 @@ def run_lama(domain: Path, task: Path, limit: float) -> dict:
         cmd = [sys.executable, str(driver), "--overall-time-limit", f"{int(limit)}s", "--alias", "lama-first",
                "--plan-file", f"{tmp}/plan", str(domain), str(task)]
         t0 = time.perf_counter()
-        proc = subprocess.run(cmd, cwd=tmp, capture_output=True, text=True, timeout=limit + 30,
-                              preexec_fn=_memory_cap)
+        with subprocess.Popen(cmd, cwd=tmp, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                              preexec_fn=_memory_cap, start_new_session=True) as proc:
+            try:
+                log, _ = proc.communicate(timeout=limit + 30)
+            except subprocess.TimeoutExpired:  # its --overall-time-limit does not stop a long translation
+                os.killpg(proc.pid, 9)
+                log, _ = proc.communicate()
+                log += f"\n[killed after {limit + 30:g} s]"
         wall = time.perf_counter() - t0
-        log = proc.stdout + proc.stderr
         steps = len([ln for ln in Path(f"{tmp}/plan").read_text().splitlines() if ln.startswith("(")]) \
             if Path(f"{tmp}/plan").exists() else None
 
@@ -133,7 +138,8 @@ def run_lama(domain: Path, task: Path, limit: float) -> dict:
 
     translate = grab(r"translator.*?wall-clock time: ([\d.]+)s") or grab(r"Done! \[[\d.]+s CPU, ([\d.]+)s wall")
     return {"ground_s": translate, "setup_s": None, "search_s": grab(r"Search time: ([\d.]+)s"),
-            "evals": grab(r"Evaluated (\d+) state"), "solved": steps is not None, "steps": steps, "wall_s": wall}
+            "evals": grab(r"Evaluated (\d+) state"), "solved": steps is not None, "steps": steps, "wall_s": wall,
+            **({"error": "translator over the limit"} if "[killed after" in log else {})}
 
 
 def _write(path: str, row: dict) -> None:

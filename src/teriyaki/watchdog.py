@@ -21,7 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 _PR_SET_PDEATHSIG = 1
-KILL_MARGIN_S = 0.25  # the parent's own exit after the kill, with room to spare
+def kill_margin(limit: float) -> float:
+    """Seconds before the limit at which the child is killed: room for the kernel to tear down a process of
+    several GB and for the parent to report (1 % of the limit, 0.3 to 2 s)."""
+    return max(0.3, min(2.0, 0.01 * limit))
 
 
 @dataclass
@@ -44,13 +47,13 @@ def process_age() -> float:
 
 def run_within(limit: float | None, work: Callable[[float], int]) -> Outcome:
     """Runs `work(deadline)` (deadline on `time.monotonic()`) and returns its exit code; with a limit it runs
-    in a forked child that is killed, with all its descendants, KILL_MARGIN_S before `limit` seconds have
-    passed since this process started. Without a limit, or without fork, it runs here."""
+    in a forked child that is killed, with all its descendants, `kill_margin(limit)` before `limit` seconds
+    have passed since this process started. Without a limit, or without fork, it runs here."""
     born = time.monotonic() - process_age()
     if limit is None or not hasattr(os, "fork"):
-        deadline = float("inf") if limit is None else born + limit - KILL_MARGIN_S
+        deadline = float("inf") if limit is None else born + limit - kill_margin(limit)
         return Outcome(work(deadline), time.monotonic() - born)
-    deadline = born + limit - KILL_MARGIN_S
+    deadline = born + limit - kill_margin(limit)
     sys.stdout.flush()
     sys.stderr.flush()
     pid = os.fork()

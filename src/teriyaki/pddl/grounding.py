@@ -55,9 +55,14 @@ class StaticIndex:
 
 class Grounder:
     def __init__(self, static_preds: set[str], static: StaticIndex, objects_of_type: dict[str, list[str]],
-                 atom_id: Callable[[tuple[str, ...]], int]) -> None:
+                 atom_id: Callable[[tuple[str, ...]], int], init_only: set[int] | None = None,
+                 join: StaticIndex | None = None) -> None:
         self.static_preds = static_preds
         self.static = static
+        # Fluent atoms (by id) that only the initial state can make true (init_only.py), joined like static
+        # atoms against `join`: the static facts plus the initial facts of their predicates.
+        self.init_only = init_only or set()
+        self.join = join or static
         self.objects_of_type = objects_of_type
         self.typed_sets = {t: set(objs) for t, objs in objects_of_type.items()}
         self.atom_id = atom_id
@@ -65,11 +70,11 @@ class Grounder:
     # ------------------------------------------------------------ bindings
     def bindings(self, variables: tuple[tuple[str, str], ...], condition: Formula,
                  fixed: Binding) -> Iterator[Binding]:
-        """Every binding of `variables` (extending `fixed`) consistent with the static atoms that the
-        condition requires positively at top level, and with the variables' types."""
+        """Every binding of `variables` (extending `fixed`) consistent with the static (and init-only) atoms
+        that the condition requires positively at top level, and with the variables' types."""
         var_types = dict(variables)
-        atoms = [c for c in conjuncts(condition) if isinstance(c, Atom) and c.pred in self.static_preds
-                 and any(a in var_types for a in c.args)]
+        atoms = [c for c in conjuncts(condition) if isinstance(c, Atom)
+                 and (c.pred in self.static_preds or id(c) in self.init_only) and any(a in var_types for a in c.args)]
         yield from self._join(atoms, dict(fixed), var_types)
 
     def _join(self, atoms: list[Atom], binding: Binding, var_types: dict[str, str]) -> Iterator[Binding]:
@@ -83,7 +88,7 @@ class Grounder:
         best = max(range(len(atoms)), key=lambda i: sum(a in binding or a[0] != "?" for a in atoms[i].args))
         atom, rest = atoms[best], atoms[:best] + atoms[best + 1:]
         known = tuple((p, binding.get(a, a)) for p, a in enumerate(atom.args) if a in binding or a[0] != "?")
-        for args in self.static.match(atom.pred, known):
+        for args in self.join.match(atom.pred, known):
             new = dict(binding)
             ok = True
             for a, value in zip(atom.args, args):

@@ -20,6 +20,7 @@ from typing import NewType
 
 from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
+from .init_only import init_only_atoms, init_only_predicates
 from .syntax import And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, load_domain, load_problem
 
 State = NewType("State", int)
@@ -36,7 +37,10 @@ class Task:
         changed = {e.atom.pred for a in domain.actions.values() for e in a.effects}
         self.static_predicates = set(domain.predicates) - changed
         self.static_facts = {(a.pred, *a.args) for a in problem.init if a.pred in self.static_predicates}
-        key = (tuple(self.objects.items()), frozenset(self.static_facts))
+        self.init_only = init_only_atoms(domain, self.static_predicates)
+        init_dependent = init_only_predicates(domain, self.init_only)
+        self.init_only_facts = frozenset((a.pred, *a.args) for a in problem.init if a.pred in init_dependent)
+        key = (tuple(self.objects.items()), frozenset(self.static_facts), self.init_only_facts)
         shared = domain.grounding_cache.get(key)
         if shared is None:
             if len(domain.grounding_cache) >= 16:
@@ -215,7 +219,9 @@ class _GroundActions:
         self.atoms: list[tuple[str, ...]] = []
         self.atom_index: dict[tuple[str, ...], int] = {}
         self.static_index = StaticIndex(task.static_facts)
-        self.grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id)
+        join = StaticIndex(task.static_facts | task.init_only_facts) if task.init_only_facts else None
+        self.grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
+                                 task.init_only, join)
         self.actions: list[GroundAction] = []
         grounder = ActionGrounder(self.grounder, self.atom_id)
         for schema in task.domain.actions.values():

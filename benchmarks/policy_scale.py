@@ -1,0 +1,69 @@
+"""Time per action of the learned policy (greedy steps of `plan-task`'s relational planner) against task size.
+
+    python benchmarks/policy_scale.py [--domains ...] [--tasks easy/p01 medium/p01 hard/p01] [--steps 20]
+
+Per task: the committed domain knowledge (numpy forward pass, one thread), the first `--steps` greedy steps
+from the initial state, each timed from the state to the chosen action (applicable actions, graph encoding,
+forward pass, choice); the median and the largest. Writes reports/policy_scale.json and prints a table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+from teriyaki.atomic import atomic_write_json  # noqa: E402
+from teriyaki.model.relational import RelationalPlanner, load_numpy_relational  # noqa: E402
+from teriyaki.pddl import Task  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+IPC = Path(os.environ.get("TERIYAKI_IPC2023", ROOT.parent / "shared" / "ipc2023-learning"))
+DOMAINS = ["blocksworld", "childsnack", "ferry", "floortile", "miconic", "rovers", "satellite", "sokoban",
+           "spanner", "transport"]
+
+
+def step_times(domain: str, task_name: str, steps: int) -> dict:
+    net, _ = load_numpy_relational(ROOT / "benchmarks" / "ipc2023" / "dk" / f"{domain}.dk")
+    task = Task.from_files(IPC / domain / "domain.pddl", IPC / domain / "testing" / f"{task_name}.pddl")
+    planner = RelationalPlanner(net)
+    graphs = planner.graphs(task)
+    state, visited, times, applicable = task.init, {task.init}, [], []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        options = [a for a in task.applicable_actions(state) if task.apply(state, a) not in visited]
+        if not options or task.is_goal(state):
+            break
+        action = options[int(planner.action_scores(graphs, state, options).argmax())]
+        times.append(time.perf_counter() - t0)
+        applicable.append(len(options))
+        state = task.apply(state, action)
+        visited.add(state)
+    atoms = sum(len(codes) for codes, _ in graphs.encode(task.init).atoms.values())
+    return {"domain": domain, "task": task_name, "objects": len(task.objects), "graph_atoms": atoms,
+            "applicable_median": statistics.median(applicable) if applicable else None, "steps": len(times),
+            "median_ms": round(1000 * statistics.median(times), 1) if times else None,
+            "max_ms": round(1000 * max(times), 1) if times else None}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--domains", nargs="+", default=DOMAINS)
+    ap.add_argument("--tasks", nargs="+", default=["easy/p01", "medium/p01", "hard/p01"])
+    ap.add_argument("--steps", type=int, default=20)
+    args = ap.parse_args()
+    rows = [step_times(d, t, args.steps) for d in args.domains for t in args.tasks]
+    atomic_write_json(ROOT / "reports" / "policy_scale.json", rows)
+    print("| domain | task | objects | graph atoms | applicable (median) | ms per action (median) | max ms |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r['domain']} | {r['task']} | {r['objects']} | {r['graph_atoms']:,} | {r['applicable_median']} | "
+              f"{r['median_ms']} | {r['max_ms']} |")
+
+
+if __name__ == "__main__":
+    main()
