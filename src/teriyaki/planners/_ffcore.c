@@ -1,8 +1,8 @@
 /* The FF heuristic's inner loop in C: h_add by a generalised Dijkstra over unary relaxed operators, then
  * the relaxed plan by best supporters. Same definitions, same tie-breaking and same results as the numpy
- * version in relaxed.py (a property test checks it on all ten IPC domains); about 30x faster per state
- * because it touches only the operators whose preconditions become reachable, stops as soon as every goal
- * atom's cost is final, and never allocates per state.
+ * version in relaxed.py (a property test checks it on all ten IPC domains); ~20x faster per state because
+ * it touches only the operators whose preconditions become reachable, stops as soon as every goal atom's
+ * cost is final, pops costs from buckets (h_add costs are integers), and never allocates per state.
  *
  * FFCore(n_atoms, pre_starts, pre_atoms, add_starts, add_atoms, owner, goal): int32 buffers, CSR form
  * (operator i's preconditions are pre_atoms[pre_starts[i]:pre_starts[i+1]], one start past the end).
@@ -29,10 +29,15 @@ typedef struct {
     int64_t *heap_key;
     int32_t *heap_atom;
     int64_t heap_cap;
+    /* costs below N_BUCKETS go to a bucket queue (O(1) push and pop: h_add costs are integers and are popped
+     * in increasing order); larger ones to the heap, which is only used once the buckets are exhausted */
+    int32_t *bucket_head, *pool_atom, *pool_next;
+    int64_t pool_cap, pool_size, max_bucket, cursor;
     int32_t generation;
 } FFCore;
 
 static const int64_t INF = INT64_MAX / 4;
+#define N_BUCKETS 65536
 
 static int32_t *copy_buffer(PyObject *obj, Py_ssize_t *len) {
     Py_buffer view;
@@ -58,7 +63,7 @@ static void ffcore_dealloc(FFCore *self) {
     void *ptrs[] = {self->op_npre, self->op_add_start, self->op_add, self->owner, self->goal, self->pre_of_start,
                     self->pre_of, self->op_pre_start, self->op_pre, self->zero_pre_ops, self->cost, self->op_cost,
                     self->unsat, self->supporter, self->mark_atom, self->mark_op, self->stack, self->is_goal,
-                    self->heap_key, self->heap_atom};
+                    self->heap_key, self->heap_atom, self->bucket_head, self->pool_atom, self->pool_next};
     for (size_t i = 0; i < sizeof(ptrs) / sizeof(ptrs[0]); i++) free(ptrs[i]);
     Py_TYPE(self)->tp_free((PyObject *)self);
 }
@@ -112,9 +117,14 @@ static int ffcore_init(FFCore *self, PyObject *args, PyObject *kw) {
     self->heap_cap = (int64_t)n_atoms + 16;
     self->heap_key = malloc((size_t)self->heap_cap * sizeof(int64_t));
     self->heap_atom = malloc((size_t)self->heap_cap * sizeof(int32_t));
+    self->bucket_head = malloc(N_BUCKETS * sizeof(int32_t));
+    self->pool_cap = (int64_t)n_atoms + 16;
+    self->pool_atom = malloc((size_t)self->pool_cap * sizeof(int32_t));
+    self->pool_next = malloc((size_t)self->pool_cap * sizeof(int32_t));
     if (!self->op_npre || !self->pre_of_start || !self->pre_of || !self->zero_pre_ops || !self->cost ||
         !self->op_cost || !self->unsat || !self->supporter || !self->mark_atom || !self->mark_op || !self->stack ||
-        !self->is_goal || !self->heap_key || !self->heap_atom) {
+        !self->is_goal || !self->heap_key || !self->heap_atom || !self->bucket_head || !self->pool_atom ||
+        !self->pool_next) {
         PyErr_NoMemory();
         return -1;
     }
@@ -138,6 +148,10 @@ static int ffcore_init(FFCore *self, PyObject *args, PyObject *kw) {
         }
     free(fill);
     for (int32_t i = 0; i < self->n_goals; i++) self->is_goal[self->goal[i]] = 1;
+    for (int32_t i = 0; i < N_BUCKETS; i++) self->bucket_head[i] = -1;
+    self->pool_size = 0;
+    self->max_bucket = -1;
+    self->cursor = 0;
     self->generation = 0;
     return 0;
 bad_atom:
@@ -193,6 +207,50 @@ static void heap_pop(FFCore *s, int64_t *size, int64_t *key, int32_t *atom) {
     s->heap_atom[i] = la;
 }
 
+/* The queue: buckets for small costs, the heap beyond (see the struct). */
+static int q_push(FFCore *s, int64_t *size, int64_t key, int32_t atom) {
+    if (key >= N_BUCKETS) return heap_push(s, size, key, atom);
+    if (s->pool_size >= s->pool_cap) {
+        int64_t cap = s->pool_cap * 2;
+        int32_t *a = realloc(s->pool_atom, (size_t)cap * sizeof(int32_t));
+        if (!a) return -1;
+        s->pool_atom = a;
+        int32_t *n = realloc(s->pool_next, (size_t)cap * sizeof(int32_t));
+        if (!n) return -1;
+        s->pool_next = n;
+        s->pool_cap = cap;
+    }
+    int64_t e = s->pool_size++;
+    s->pool_atom[e] = atom;
+    s->pool_next[e] = s->bucket_head[key];
+    s->bucket_head[key] = (int32_t)e;
+    if (key > s->max_bucket) s->max_bucket = key;
+    return 0;
+}
+
+/* 0 when empty. Costs come out in increasing order: every push is at least the last popped cost + 1. */
+static int q_pop(FFCore *s, int64_t *size, int64_t *key, int32_t *atom) {
+    while (s->cursor <= s->max_bucket && s->bucket_head[s->cursor] < 0) s->cursor++;
+    if (s->cursor <= s->max_bucket) {
+        int32_t e = s->bucket_head[s->cursor];
+        s->bucket_head[s->cursor] = s->pool_next[e];
+        *key = s->cursor;
+        *atom = s->pool_atom[e];
+        return 1;
+    }
+    if (*size == 0) return 0;
+    heap_pop(s, size, key, atom);
+    return 1;
+}
+
+/* Empty every bucket used by the last evaluation (it may stop with entries left). */
+static void q_reset(FFCore *s) {
+    for (int64_t k = 0; k <= s->max_bucket && k < N_BUCKETS; k++) s->bucket_head[k] = -1;
+    s->pool_size = 0;
+    s->max_bucket = -1;
+    s->cursor = 0;
+}
+
 /* An operator whose last precondition just became final: relax its add effects. Among achievers of equal
  * cost the lowest operator index supports the atom (relaxed.py's tie-breaking). */
 static int fire(FFCore *s, int64_t *size, int32_t op) {
@@ -202,7 +260,7 @@ static int fire(FFCore *s, int64_t *size, int32_t op) {
         if (c < s->cost[a]) {
             s->cost[a] = c;
             s->supporter[a] = op;
-            if (heap_push(s, size, c, a) < 0) return -1;
+            if (q_push(s, size, c, a) < 0) return -1;
         } else if (c == s->cost[a] && op < s->supporter[a] && s->cost[a] > 0) {
             s->supporter[a] = op;
         }
@@ -218,6 +276,7 @@ static PyObject *ffcore_evaluate(FFCore *s, PyObject *arg) {
     int32_t n = s->n_atoms;
     int64_t size = 0;
     int32_t goals_left;
+    q_reset(s);
     for (int32_t a = 0; a < n; a++) {
         s->cost[a] = INF;
         s->supporter[a] = -1;
@@ -234,7 +293,7 @@ static PyObject *ffcore_evaluate(FFCore *s, PyObject *arg) {
             int32_t a = (int32_t)(byte * 8 + bit);
             if (a < n) {
                 s->cost[a] = 0;
-                if (heap_push(s, &size, 0, a) < 0) goto nomem;
+                if (q_push(s, &size, 0, a) < 0) goto nomem;
             }
         }
     }
@@ -244,10 +303,10 @@ static PyObject *ffcore_evaluate(FFCore *s, PyObject *arg) {
         if (fire(s, &size, s->zero_pre_ops[i]) < 0) goto nomem_nobuf;
     s->generation++;
     int32_t gen = s->generation;
-    while (size > 0 && goals_left > 0) {
+    while (goals_left > 0) {
         int64_t key;
         int32_t a;
-        heap_pop(s, &size, &key, &a);
+        if (!q_pop(s, &size, &key, &a)) break;
         if (key != s->cost[a] || s->mark_atom[a] == -gen) continue; /* stale, or already final */
         s->mark_atom[a] = -gen;                                       /* final */
         if (s->is_goal[a]) goals_left--;
