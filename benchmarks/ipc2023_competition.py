@@ -76,6 +76,15 @@ def render() -> None:
     rows = [r for r in load_results(RESULTS)]
     comp = json.loads((IPC / "competition_results.json").read_text())["tasks"]
     ref = {k: v for k, v in json.loads((IPC / "reference_costs.json").read_text()).items() if v}
+    # C* = the best known cost: the reference, or a cheaper plan found here or by a competitor (satellite hard's
+    # references are far above any plan's length), so a task scores at most 1, as in benchmarks/ipc2023.py.
+    for r in rows:
+        if r["solved"] and r["cost"]:
+            ref[r["task"]] = min(ref.get(r["task"], math.inf), r["cost"])
+    for runs in comp.values():
+        for task, run in runs.items():
+            if run and run.get("cost") and task in ref:
+                ref[task] = min(ref[task], run["cost"])
     limit = max((r.get("limit_s", 0) for r in rows), default=60)
     head = ["domain", "split", "tasks", "teriyaki", "lama-first", *RIVALS.values(), "teriyaki quality",
             "lama-first quality"]
@@ -84,8 +93,9 @@ def render() -> None:
              f"jsonl`. Coverage = tasks solved with a valid plan within {limit:g} s. teriyaki (`plan-task`, state-fed "
              "relational policy + search + ff fallback) and lama-first ran here (this 2-core CPU, one process per "
              "run, 8 GiB); GOFAI, HUZAR and FD-SMAC are read from the competition's own logs at the same limit on "
-             "the same tasks (their machine: one core of a Xeon Gold 6130). Quality = sum of C*/C with the "
-             "reference costs. Only tasks on which both of our planners have run are counted.", "",
+             "the same tasks (their machine: one core of a Xeon Gold 6130). Quality = sum of C*/C with C* the "
+             "best known cost (the reference, or a cheaper plan found here or by a competitor). Only tasks on "
+             "which both of our planners have run are counted.", "",
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     totals: dict[str, dict[str, float]] = {}
     for split in SPLITS:
