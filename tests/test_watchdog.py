@@ -39,7 +39,8 @@ def test_a_child_stuck_anywhere_is_killed_with_its_descendants(tmp_path: Path) -
         while True:  # ignores the deadline, as a long grounding would
             time.sleep(0.01)
 
-    outcome = run_within(process_age() + 1.0, stuck)
+    # The limit counts from this process's start; the kill comes kill_margin (<= 2 s) before it, so >= 1 s from now.
+    outcome = run_within(process_age() + 3.0, stuck)
     assert outcome.code is None
     pid = int(marker.read_text())
     for _ in range(100):
