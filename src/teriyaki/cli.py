@@ -290,13 +290,10 @@ def _cmd_plan_task(args: argparse.Namespace) -> int:
     return 0 if r.solved else 1
 
 
-def _plan_task_before(args: argparse.Namespace) -> dict[str, int]:
-    """mtime_ns of the PLAN.N files already there, so that only files this run wrote count."""
-    found = {}
-    for f in Path(args.plan).parent.glob(Path(args.plan).name + ".*"):
-        if f.suffix[1:].isdigit():
-            found[str(f)] = f.stat().st_mtime_ns
-    return found
+def _plan_files(prefix: str) -> dict[Path, int]:
+    """The PLAN.N files beside `prefix`, with their mtime_ns (so that only files this run wrote count)."""
+    return {f: f.stat().st_mtime_ns for f in Path(prefix).parent.glob(Path(prefix).name + ".*")
+            if f.suffix[1:].isdigit()}
 
 
 def _plan_task_on_limit(args: argparse.Namespace, seconds: float) -> int:
@@ -304,9 +301,7 @@ def _plan_task_on_limit(args: argparse.Namespace, seconds: float) -> int:
     written atomically before the kill), exit 0 if there is one."""
     from .pddl.plan import read_plan
 
-    before = args.plans_before
-    written = sorted((f for f in Path(args.plan).parent.glob(Path(args.plan).name + ".*")
-                      if f.suffix[1:].isdigit() and before.get(str(f)) != f.stat().st_mtime_ns),
+    written = sorted((f for f, mtime in _plan_files(args.plan).items() if args.plans_before.get(f) != mtime),
                      key=lambda f: int(f.suffix[1:]))
     best = written[-1] if written else None
     summary = {"solved": best is not None, "plan_file": str(best) if best else None,
@@ -319,7 +314,8 @@ def _plan_task_on_limit(args: argparse.Namespace, seconds: float) -> int:
 
 
 def _plan_task_limit(args: argparse.Namespace) -> float:
-    args.plans_before = _plan_task_before(args)
+    """The limit, noting first which PLAN.N files exist already (the on-limit report ignores them)."""
+    args.plans_before = _plan_files(args.plan)
     return args.time_limit
 
 
