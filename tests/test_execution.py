@@ -12,10 +12,11 @@ from teriyaki.domains.joint_bar import JointBarConfig, generate, problem_pddl
 from teriyaki.execution.experiment import simulate, summarize
 from teriyaki.execution.simulated import Durations, SimulatedJointBar
 from teriyaki.execution.spem import run_episode
-from teriyaki.model.data import Pair, symbols_of
-from teriyaki.model.gpt import GPT, GPTConfig
-from teriyaki.model.planner import NeuralPlanner
-from teriyaki.model.tokenizer import Tokenizer
+from teriyaki.model.pairs import Pair
+from teriyaki.model.sequence.data import symbols_of
+from teriyaki.model.sequence.gpt import GPT, GPTConfig
+from teriyaki.model.sequence.planner import NeuralPlanner
+from teriyaki.model.sequence.tokenizer import Tokenizer
 from teriyaki.pddl import Task, load_problem_text
 
 

@@ -11,9 +11,9 @@ import torch
 from conftest import PROBLEMS
 
 from teriyaki.domains import resolve_domain
-from teriyaki.model.gpt import GPT, GPTConfig
-from teriyaki.model.gpt_numpy import NumpyGPT, load_numpy_checkpoint
-from teriyaki.model.planner import NeuralPlanner
+from teriyaki.model.sequence.gpt import GPT, GPTConfig
+from teriyaki.model.sequence.gpt_numpy import NumpyGPT, load_numpy_checkpoint
+from teriyaki.model.sequence.planner import NeuralPlanner
 from teriyaki.model.shipped import shipped_model
 from teriyaki.pddl import Task, TeriyakiError
 

@@ -10,12 +10,13 @@ import torch
 from conftest import PROBLEMS
 
 from teriyaki.domains import resolve_domain
-from teriyaki.model.checkpoint import extend_vocabulary, load_checkpoint, save_checkpoint
-from teriyaki.model.data import Pair, encode_pairs, symbols_of, to_tensors
-from teriyaki.model.encoding import StepEncoder
-from teriyaki.model.gpt import GPT, GPTConfig
-from teriyaki.model.planner import NeuralPlanner
-from teriyaki.model.tokenizer import Tokenizer, symbols
+from teriyaki.model.pairs import Pair
+from teriyaki.model.sequence.checkpoint import extend_vocabulary, load_checkpoint, save_checkpoint
+from teriyaki.model.sequence.data import encode_pairs, symbols_of, to_tensors
+from teriyaki.model.sequence.encoding import StepEncoder
+from teriyaki.model.sequence.gpt import GPT, GPTConfig
+from teriyaki.model.sequence.planner import NeuralPlanner
+from teriyaki.model.sequence.tokenizer import Tokenizer, symbols
 from teriyaki.pddl import Task, TeriyakiError
 from teriyaki.pddl.plan import Step
 from teriyaki.pddl.validate import validate

@@ -13,10 +13,11 @@ import pytest
 
 from teriyaki.data.build import BuildConfig, build_dataset
 from teriyaki.domains import resolve_domain
-from teriyaki.model.data import load_pairs, symbols_of
-from teriyaki.model.open_loop import OpenLoopPlanner, encode_open_loop
+from teriyaki.model.pairs import load_pairs
+from teriyaki.model.sequence.data import symbols_of
+from teriyaki.model.sequence.open_loop import OpenLoopPlanner, encode_open_loop
+from teriyaki.model.sequence.tokenizer import END, Tokenizer
 from teriyaki.model.shipped import load_planner
-from teriyaki.model.tokenizer import END, Tokenizer
 
 
 @pytest.fixture(scope="module")
@@ -71,8 +72,8 @@ def test_extend_positions_keeps_what_the_model_knows() -> None:
     import numpy as np
     import torch
 
-    from teriyaki.model.checkpoint import extend_positions
-    from teriyaki.model.gpt import GPT, GPTConfig
+    from teriyaki.model.sequence.checkpoint import extend_positions
+    from teriyaki.model.sequence.gpt import GPT, GPTConfig
 
     torch.manual_seed(0)
     small = GPT(GPTConfig(vocab_size=20, block_size=16, n_layer=1, n_head=2, n_embd=16)).eval()

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from teriyaki.data.build import BuildConfig, build_dataset
-from teriyaki.model.checkpoint import load_checkpoint
+from teriyaki.model.sequence.checkpoint import load_checkpoint
 
 TINY = ["--layers", "1", "--embd", "32", "--heads", "2", "--epochs", "1", "--eval-n", "4", "--batch-size", "32",
         "--quiet"]

@@ -162,7 +162,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         train_relational(rcfg, progress=not args.quiet)
         print(f"relational model written to {args.out} (metrics.csv, snapshots/)", file=sys.stderr)
         return 0
-    from .model.train import TrainConfig, train
+    from .model.sequence.train import TrainConfig, train
 
     if len(args.data) > 1:
         raise TeriyakiError("--data: the sequence model trains on one data set (use --mix for a second)")

@@ -25,7 +25,7 @@ from pathlib import Path
 import torch
 from tqdm import tqdm
 
-from ..model.data import Pair
+from ..model.pairs import Pair
 from ..model.relational.checkpoint import save_dk
 from ..model.relational.graph import Vocabulary
 from ..model.relational.network import RelationalConfig, RelationalNet

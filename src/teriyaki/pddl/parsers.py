@@ -54,13 +54,16 @@ def new_parser(kind: type):
         return kind()
 
 
+# The converter's source is part of the cache key (a changed converter must not read old pickles); named by
+# path so that this module, which syntax.py imports, does not import syntax.py back.
+CONVERTER_SOURCE = Path(__file__).with_name("syntax.py")
+
+
 def _domain_cache_file(text: str) -> Path | None:
     folder = cache_dir()
     if folder is None:
         return None
-    from . import syntax  # noqa: PLC0415 (the converter's source is part of the key)
-
-    key = hashlib.sha256(Path(syntax.__file__).read_bytes() + b"\x00" + text.encode()).hexdigest()[:32]
+    key = hashlib.sha256(CONVERTER_SOURCE.read_bytes() + b"\x00" + text.encode()).hexdigest()[:32]
     return folder / f"domain-{key}.pickle"
 
 

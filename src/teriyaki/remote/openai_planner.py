@@ -14,28 +14,10 @@ import time
 from collections.abc import Iterator
 
 from ..data.formats import paper_prompt, paper_tag
-from ..model.planner import PlanStream
-from ..pddl import GroundAction, Task, TeriyakiError
+from ..model.base import Planner, PlanStream
+from ..pddl import GroundAction, TeriyakiError
 
 _LINE = re.compile(r"^\s*(?:\d+(?:\.\d+)?\s*:\s*)?\(\s*([^\s()]+)((?:\s+[^\s()]+)*)\s*\)\s*(?:\[[\d.]+\])?\s*$")
-
-
-class OpenAIPlanner:
-    def __init__(self, base_url: str, model: str, api_key: str | None = None, fallback: str | None = "bfs",
-                 max_tokens: int = 2048, timeout: float = 60.0, fallback_time_limit: float | None = 60.0,
-                 temperature: float = 0.0, stop: tuple[str, ...] = ("END",), extra_body: dict | None = None) -> None:
-        try:
-            import openai  # noqa: PLC0415 (optional: the serve extra)
-        except ImportError:
-            raise TeriyakiError("--backend openai needs the openai package: pip install -e '.[serve]'") from None
-        self.client = openai.OpenAI(base_url=base_url, api_key=api_key or "none", timeout=timeout, max_retries=0)
-        self.errors = openai.OpenAIError
-        self.model, self.fallback, self.max_tokens = model, fallback, max_tokens
-        self.temperature, self.stop, self.extra_body = temperature, list(stop), extra_body
-        self.fallback_time_limit = fallback_time_limit
-
-    def plan(self, task: Task, state: int | None = None) -> RemoteStream:
-        return RemoteStream(self, task, state)
 
 
 class RemoteStream(PlanStream):
@@ -105,3 +87,23 @@ class RemoteStream(PlanStream):
 def _first_line(e: BaseException) -> str:
     text = str(e).strip()
     return text.splitlines()[0] if text else type(e).__name__
+
+
+class OpenAIPlanner(Planner):
+    """A model behind an OpenAI-compatible completions server, prompted in the paper's format; each streamed
+    action is checked by the engine as it arrives."""
+
+    stream_type = RemoteStream
+
+    def __init__(self, base_url: str, model: str, api_key: str | None = None, fallback: str | None = "bfs",
+                 max_tokens: int = 2048, timeout: float = 60.0, fallback_time_limit: float | None = 60.0,
+                 temperature: float = 0.0, stop: tuple[str, ...] = ("END",), extra_body: dict | None = None) -> None:
+        try:
+            import openai  # noqa: PLC0415 (optional: the serve extra)
+        except ImportError:
+            raise TeriyakiError("--backend openai needs the openai package: pip install -e '.[serve]'") from None
+        self.client = openai.OpenAI(base_url=base_url, api_key=api_key or "none", timeout=timeout, max_retries=0)
+        self.errors = openai.OpenAIError
+        self.model, self.fallback, self.max_tokens = model, fallback, max_tokens
+        self.temperature, self.stop, self.extra_body = temperature, list(stop), extra_body
+        self.fallback_time_limit = fallback_time_limit

@@ -18,8 +18,8 @@ import transformers
 from transformers import AutoModelForCausalLM, AutoTokenizer, LogitsProcessorList
 
 from ...data.formats import paper_prompt, paper_tag
-from ...pddl import GroundAction, Task, TeriyakiError
-from ..planner import PlanStream
+from ...pddl import GroundAction, TeriyakiError
+from ..base import Planner, PlanStream
 from .decoding import END, ActionMask, Penalties, check_encodable
 
 CACHE_KW = "cache" if int(transformers.__version__.split(".")[0]) >= 5 else "past_key_values"
@@ -39,24 +39,6 @@ def load_hf(path: str | Path):
     except (OSError, ValueError) as e:
         raise TeriyakiError(f"{path}: cannot load the model ({str(e).splitlines()[0]})") from None
     return model.eval(), tokenizer
-
-
-class HFPlanner:
-    def __init__(self, model, tokenizer, mask: bool = True, fallback: str | None = "bfs", max_tokens: int = 1024,
-                 temperature: float = 0.0, presence_penalty: float = 0.0, frequency_penalty: float = 0.0,
-                 stop: str = END, fallback_time_limit: float | None = 60.0, seed: int = 0) -> None:
-        self.model, self.tokenizer = model, tokenizer
-        self.mask, self.fallback, self.max_tokens, self.temperature = mask, fallback, max_tokens, temperature
-        self.presence_penalty, self.frequency_penalty, self.stop = presence_penalty, frequency_penalty, stop
-        self.fallback_time_limit = fallback_time_limit
-        self.generator = torch.Generator().manual_seed(seed)
-
-    @classmethod
-    def load(cls, path: str | Path, **kw) -> HFPlanner:
-        return cls(*load_hf(path), **kw)
-
-    def plan(self, task: Task, state: int | None = None) -> HFStream:
-        return HFStream(self, task, state)
 
 
 class HFStream(PlanStream):
@@ -181,3 +163,24 @@ class HFStream(PlanStream):
             s.valid, s.stop_reason, s.error = False, "inapplicable", f"inapplicable action {action}"
             return None
         return action
+
+
+class HFPlanner(Planner):
+    """A local Hugging Face causal LM in the paper's prompt format (open-loop), masked by the engine unless
+    `mask=False`."""
+
+    stream_type = HFStream
+
+    def __init__(self, model, tokenizer, mask: bool = True, fallback: str | None = "bfs", max_tokens: int = 1024,
+                 temperature: float = 0.0, presence_penalty: float = 0.0, frequency_penalty: float = 0.0,
+                 stop: str = END, fallback_time_limit: float | None = 60.0, seed: int = 0) -> None:
+        self.model, self.tokenizer = model, tokenizer
+        self.mask, self.fallback, self.max_tokens, self.temperature = mask, fallback, max_tokens, temperature
+        self.presence_penalty, self.frequency_penalty, self.stop = presence_penalty, frequency_penalty, stop
+        self.fallback_time_limit = fallback_time_limit
+        self.generator = torch.Generator().manual_seed(seed)
+
+    @classmethod
+    def load(cls, path: str | Path, **kw) -> HFPlanner:
+        """The model folder written by `teriyaki train --backend hf`."""
+        return cls(*load_hf(path), **kw)

@@ -17,8 +17,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from ...pddl import GroundAction, Task, TeriyakiError
-from ..planner import PlanStream, PlanSummary
+from ...pddl import DomainModel, GroundAction, Task, TeriyakiError
+from ..base import Planner, PlanStream, PlanSummary
 from .graph import TaskGraphs, collate
 
 
@@ -89,9 +89,13 @@ class RelationalStream(PlanStream):
             s.total_s = time.perf_counter() - t0
 
 
-class RelationalPlanner:
+class RelationalPlanner(Planner):
     """Plans any problem of the model's domain, with any objects and any number of them. `net` is the torch
     `RelationalNet` or its numpy forward pass (`NumpyRelationalNet`: no torch import), with the same methods."""
+
+    stream_type = RelationalStream
+    default_fallback = "gbfs"  # fast on the large problems this family is for
+    options = frozenset({"mask", "max_steps", "search"})
 
     def __init__(self, net: object, fallback: str | None = "gbfs", search: bool = True,
                  max_steps: int | None = None, search_expansions: int = 5000, search_time_limit: float = 60.0,
@@ -112,6 +116,7 @@ class RelationalPlanner:
 
     @classmethod
     def load(cls, path: str | Path, mask: bool = True, **kw) -> RelationalPlanner:
+        """The model (a folder or a DK file) at `path`, with the numpy forward pass."""
         if not mask:
             raise TeriyakiError(f"{path}: a relational model only scores applicable actions; --no-mask is for "
                                 "sequence models")
@@ -120,7 +125,14 @@ class RelationalPlanner:
         net, meta = load_numpy_relational(path)
         return cls(net, tag=meta.get("tag", ""), **kw)
 
+    @classmethod
+    def from_checkpoint(cls, path: Path, domain: DomainModel, fallback: str | None, **options) -> RelationalPlanner:
+        planner = cls.load(path, fallback=fallback, **options)
+        planner.net.vocab.check_domain(domain, str(path))
+        return planner
+
     def graphs(self, task: Task) -> TaskGraphs:
+        """The task's graph encoder (cached per task object; a domain the model does not know fails here)."""
         g = self._graphs.get(id(task))
         if g is None or g.task is not task:
             self.net.vocab.check_domain(task.domain, str(task.problem.file or "problem"))
@@ -129,9 +141,8 @@ class RelationalPlanner:
             g = self._graphs[id(task)] = TaskGraphs(self.net.vocab, task)
         return g
 
-    def plan(self, task: Task, state: int | None = None) -> RelationalStream:
+    def check(self, task: Task) -> None:
         self.graphs(task)  # a wrong domain fails here, before any action
-        return RelationalStream(self, task, state)
 
     def action_scores(self, graphs: TaskGraphs, state: int, actions: list[GroundAction]):
         """One score per action (a numpy array, or a torch tensor with the torch network)."""

@@ -23,8 +23,8 @@ from tqdm import tqdm
 from ...pddl import TeriyakiError
 from ...pddl.plan import Step
 from ...pddl.validate import validate
-from ..data import Pair, load_pairs
-from ..train import write_metrics
+from ..metrics import write_metrics
+from ..pairs import Pair, load_pairs
 from .checkpoint import load_relational, save_relational
 from .graph import ActionSet, Graph, TaskGraphs, Vocabulary, collate
 from .network import RelationalConfig, RelationalNet

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .arch import require_files, unloadable
+from ..arch import require_files, unloadable
 from .tokenizer import Tokenizer
 
 WEIGHTS, CONFIG, VOCAB = "model.safetensors", "config.json", "vocab.json"

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import re
 
-from ..pddl import GroundAction, Task
+from ...pddl import GroundAction, Task
 from .tokenizer import BOS, END, Tokenizer
 
 TAGS = {True: "MACRO", False: "NO-MACRO"}

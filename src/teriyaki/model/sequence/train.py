@@ -16,12 +16,12 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from ..atomic import atomic_write_text
-from ..pddl import TeriyakiError
+from ...pddl import TeriyakiError
+from ..metrics import planning_metrics, write_metrics
+from ..pairs import load_pairs
 from .checkpoint import extend_positions, extend_vocabulary, load_checkpoint, save_checkpoint
-from .data import IGNORE, encode_pairs, load_pairs, symbols_of, to_tensors
+from .data import IGNORE, encode_pairs, symbols_of, to_tensors
 from .gpt import GPT, GPTConfig
-from .metrics import planning_metrics
 from .open_loop import OpenLoopPlanner, encode_open_loop
 from .planner import NeuralPlanner
 from .tokenizer import Tokenizer
@@ -136,7 +136,7 @@ def train(cfg: TrainConfig, progress: bool = True) -> list[dict]:
             row.update(_evaluate(model, tok, tag, val_x, val_y, val_pairs[:cfg.eval_n], planner_cls))
             save_checkpoint(snap, model, tok, {**meta, "train_pairs": n})
             rows.append(row)
-            write_metrics(out / "metrics.csv", rows)
+            write_metrics(out / "metrics.csv", rows, CSV_FIELDS)
             _plot(out, rows)
             print(f"[{n} pairs] " + ", ".join(f"{k}={v}" for k, v in row.items() if k != "train_pairs"),
                   file=sys.stderr)
@@ -212,13 +212,6 @@ def _read_rows(path: Path) -> list[dict]:
         return []
     with open(path) as f:
         return list(csv.DictReader(f))
-
-
-def write_metrics(path: Path, rows: list[dict], fields: list[str] = CSV_FIELDS) -> None:
-    """metrics.csv of a training run (both model families), written atomically."""
-    lines = [",".join(fields)]
-    lines += [",".join("" if r.get(k) is None else str(r.get(k)) for k in fields) for r in rows]
-    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def _plot(out: Path, rows: list[dict]) -> None:

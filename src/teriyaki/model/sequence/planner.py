@@ -20,32 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..pddl import GroundAction, Task, TeriyakiError
+from ...domains import domain_tag, is_joint_bar
+from ...pddl import DomainModel, GroundAction, TeriyakiError
+from ..base import Planner, PlanStream
 from .encoding import StepEncoder
 from .tokenizer import Tokenizer
-
-
-@dataclass
-class PlanSummary:
-    reached_goal: bool = False
-    valid: bool = True  # every emitted action applicable (always true when masked)
-    model_actions: int = 0
-    fallback_actions: int = 0
-    stop_reason: str = ""  # goal | end-token | loop | max-steps | malformed | inapplicable | no-action | cancelled
-    first_action_s: float | None = None
-    total_s: float = 0.0
-    error: str | None = None
-
-    @property
-    def steps(self) -> int:
-        return self.model_actions + self.fallback_actions
-
-    def to_dict(self) -> dict:
-        """The summary as the CLI's `--json` and the server print it."""
-        return {"reached_goal": self.reached_goal, "valid": self.valid, "steps": self.steps,
-                "model_actions": self.model_actions, "fallback_actions": self.fallback_actions,
-                "stop_reason": self.stop_reason, "first_action_s": self.first_action_s, "total_s": self.total_s,
-                "error": self.error}
 
 
 @dataclass
@@ -54,51 +33,8 @@ class _Trie:
     action: GroundAction | None = None
 
 
-class PlanStream:
-    """Iterator over the actions of one plan, produced as they are decoded; `cancel()` stops it.
-    Subclasses (the relational planner's stream) override `_run` and `summary_type`."""
-
-    summary_type: type[PlanSummary] = PlanSummary
-
-    def __init__(self, planner, task: Task, state: int | None) -> None:
-        self.planner, self.task = planner, task
-        self.state = task.init if state is None else state
-        self.summary = self.summary_type()
-        self.plan: list[GroundAction] = []
-        self._cancelled = False
-        self._iter = self._run()
-
-    def cancel(self) -> None:
-        self._cancelled = True
-
-    def __iter__(self) -> Iterator[GroundAction]:
-        return self
-
-    def __next__(self) -> GroundAction:
-        return next(self._iter)
-
-    def _emit(self, a: GroundAction, t0: float) -> GroundAction:
-        if self.summary.first_action_s is None:
-            self.summary.first_action_s = time.perf_counter() - t0
-        self.plan.append(a)
-        self.state = self.task.apply(self.state, a)
-        return a
-
-    def _fallback(self, t0: float, time_limit: float | None) -> Iterator[GroundAction]:
-        """Completes the plan from the current state with the symbolic fallback planner."""
-        from ..planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
-
-        try:
-            result = PLANNERS[self.planner.fallback](self.task, state=self.state, time_limit=time_limit)
-        except TeriyakiError as e:  # its timeout: the plan stops short of the goal, and the summary says why
-            self.summary.error = str(e)
-            return
-        for a in result.plan or []:
-            if self._cancelled:
-                return
-            self.summary.fallback_actions += 1
-            yield self._emit(a, t0)
-        self.summary.reached_goal = self.task.is_goal(self.state)
+class SequenceStream(PlanStream):
+    """The sequence model's loop: one prompt per step with the engine's current state (state-fed)."""
 
     stop_on_revisit = True  # free state-fed decoding that returns to a state would go round in circles
 
@@ -199,9 +135,12 @@ class PlanStream:
         return action, ""
 
 
-class NeuralPlanner:
-    """`model` is `gpt.GPT` (torch: training, evaluation during training) or `gpt_numpy.NumpyGPT` (what
-    `load` gives: no torch import, so a cold `teriyaki plan` starts in a fraction of the time)."""
+class NeuralPlanner(Planner):
+    """The state-fed sequence model. `model` is `gpt.GPT` (torch: training, evaluation during training) or
+    `gpt_numpy.NumpyGPT` (what `load` gives: no torch import, so a cold `teriyaki plan` starts in a fraction of
+    the time)."""
+
+    stream_type = SequenceStream
 
     def __init__(self, model, tok: Tokenizer, tag: str, mask: bool = True, fallback: str | None = "bfs",
                  max_steps: int = 64, fallback_time_limit: float | None = 60.0) -> None:
@@ -211,6 +150,7 @@ class NeuralPlanner:
 
     @classmethod
     def load(cls, path: str | Path, tag: str | None = None, backend: str = "numpy", **kw) -> NeuralPlanner:
+        """The model saved at `path`; `backend` numpy (inference, no torch) or torch (training)."""
         if backend == "numpy":
             from .gpt_numpy import load_numpy_checkpoint as load  # noqa: PLC0415
         else:
@@ -218,5 +158,11 @@ class NeuralPlanner:
         model, tok, meta = load(path)
         return cls(model, tok, tag or meta.get("tag", "MACRO"), **kw)
 
-    def plan(self, task: Task, state: int | None = None) -> PlanStream:
-        return PlanStream(self, task, state)
+    @classmethod
+    def from_checkpoint(cls, path: Path, domain: DomainModel, fallback: str | None, **options) -> NeuralPlanner:
+        planner = cls.load(path, fallback=fallback, **options)
+        if is_joint_bar(domain):  # one model may know both joint_bar variants: the tag says which one
+            planner.tag = domain_tag(domain)
+        if planner.tag not in planner.tok.index:
+            raise TeriyakiError(f"{path}: model has no domain tag {planner.tag}")
+        return planner

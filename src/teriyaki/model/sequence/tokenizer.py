@@ -12,8 +12,8 @@ import re
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from ..atomic import atomic_write_json
-from ..pddl import TeriyakiError
+from ...atomic import atomic_write_json
+from ...pddl import TeriyakiError
 
 PAD, BOS, END = "<pad>", "<bos>", "END"
 KEYWORDS = (":goal", ":state", ":plan", "MACRO", "NO-MACRO", "(", ")")

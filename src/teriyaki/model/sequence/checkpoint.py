@@ -10,8 +10,8 @@ from pathlib import Path
 import torch
 from safetensors.torch import load_file, save_file
 
-from ..atomic import atomic_write_json
-from .arch import require_files, unloadable
+from ...atomic import atomic_write_json
+from ..arch import require_files, unloadable
 from .gpt import GPT, GPTConfig
 from .tokenizer import Tokenizer
 

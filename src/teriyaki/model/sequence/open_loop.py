@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..pddl import GroundAction, Task
+from ...pddl import GroundAction
 from .encoding import StepEncoder
-from .planner import NeuralPlanner, PlanStream, _Trie
+from .planner import NeuralPlanner, SequenceStream, _Trie
 from .tokenizer import END, Tokenizer
 
 SETTING = "open-loop"
@@ -36,15 +36,8 @@ def encode_open_loop(pairs: list, tok: Tokenizer, tag: str) -> list[tuple[list[i
     return out
 
 
-class OpenLoopPlanner(NeuralPlanner):
-    """Same model files and options as `NeuralPlanner`; plans open-loop."""
-
-    def plan(self, task: Task, state: int | None = None) -> OpenLoopStream:
-        return OpenLoopStream(self, task, state)
-
-
-class OpenLoopStream(PlanStream):
-    """PlanStream's loop with open-loop steps: the prompt is fed once, then one cache runs through the
+class OpenLoopStream(SequenceStream):
+    """The sequence loop with open-loop steps: the prompt is fed once, then one cache runs through the
     plan; a revisited state does not end the plan (the model writes on, as the paper's did)."""
 
     stop_on_revisit = False
@@ -116,3 +109,8 @@ class OpenLoopStream(PlanStream):
             return None, "inapplicable"
         return action, ""
 
+
+class OpenLoopPlanner(NeuralPlanner):
+    """Same model files and options as `NeuralPlanner`; plans open-loop."""
+
+    stream_type = OpenLoopStream

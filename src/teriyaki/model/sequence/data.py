@@ -1,42 +1,15 @@
-"""Training samples from a data set folder: one (state, goal) -> next action (or END) per plan step."""
+"""The sequence model's training samples: one (state, goal) -> next action (or END) per plan step."""
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
-from pathlib import Path
-
 import torch
 
-from ..domains import domain_tag
-from ..pddl import Task, TeriyakiError, load_domain
-from ..pddl.plan import read_plan
+from ...domains import domain_tag
+from ..pairs import Pair
 from .encoding import StepEncoder, vocabulary
 from .tokenizer import END, Tokenizer
 
 IGNORE = -100
-
-
-@dataclass
-class Pair:
-    id: str
-    task: Task
-    plan: list  # GroundActions
-
-
-def load_pairs(data_dir: str | Path, split: str, limit: int | None = None) -> tuple[list[Pair], str]:
-    data_dir = Path(data_dir)
-    splits_file = data_dir / "splits.json"
-    if not splits_file.exists():
-        raise TeriyakiError(f"{data_dir}: not a data set (no splits.json; run `teriyaki dataset build`)")
-    ids = json.loads(splits_file.read_text())[split][:limit]
-    domain = load_domain(data_dir / "domain.pddl")
-    pairs = []
-    for pid in ids:
-        task = Task.from_files(domain, data_dir / "problems" / f"{pid}.pddl")
-        plan = [task.find_action(s.name, s.args) for s in read_plan(data_dir / "plans" / f"{pid}.plan")]
-        pairs.append(Pair(pid, task, plan))
-    return pairs, domain_tag(domain)
 
 
 def symbols_of(pairs: list[Pair]) -> set[str]:

@@ -1,0 +1,1 @@
+"""One APIRouter per area of the server: planning and validation, OpenAI-style completions, the live page."""
