@@ -32,6 +32,7 @@ def main() -> None:
     ap.add_argument("--data", type=Path, required=True)
     ap.add_argument("--model", type=Path, required=True)
     ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--data-out", type=Path, default=Path("reports"), help="the rows as JSON (OUT's name, .json)")
     ap.add_argument("--limit", type=int)
     ap.add_argument("--fd-limit", type=int, default=50)
     args = ap.parse_args()
@@ -70,7 +71,8 @@ def main() -> None:
               + ", ".join(f"{n}: {v}" for n, v in sizes.items()),
               f"(mean teacher plan length {statistics.mean(reference.values()):.3f})", ""]
     atomic_write_text(args.out, "\n".join(lines))
-    atomic_write_json(args.out.with_suffix(".json"), {"rows": rows, "free_valid_pct_by_objects": sizes})
+    atomic_write_json(args.data_out / args.out.with_suffix(".json").name,
+                      {"rows": rows, "free_valid_pct_by_objects": sizes})
 
 
 if __name__ == "__main__":

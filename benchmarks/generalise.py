@@ -8,7 +8,7 @@ side by side with the sequence model, gbfs, bfs (where it copes) and Fast Downwa
 Every size is a set of fresh problems from the domain's generator (seed 7000 + size, none equal to a
 training problem of --train-data), except joint_bar's 4 links: the paper's 1000 shared test problems.
 All plans are checked by the validator. Setting: state-fed (the engine gives the model the state
-before each action). Results merge into docs/generalisation.json (one entry per domain, size and
+before each action). Results merge into reports/generalisation.json (one entry per domain, size and
 planner), so an interrupted run is resumed by running it again. Times: one torch thread.
 """
 
@@ -36,7 +36,7 @@ from teriyaki.pddl.validate import validate  # noqa: E402
 from teriyaki.planners import PLANNERS, NoPlan, PlannerTimeout  # noqa: E402
 
 OUT = Path("docs")
-RESULTS = OUT / "generalisation.json"
+RESULTS = Path("reports") / "generalisation.json"
 SIZES = {"blocksworld": ["4-7", "10", "15", "20", "30"], "joint_bar_macro": ["4", "5", "6", "7", "8"]}
 REFERENCE = Path(os.environ.get("TERIYAKI_REFERENCE", "../shared/reference"))
 

@@ -3,13 +3,13 @@
     python benchmarks/ipc2023.py [--domains ferry miconic ...] [--limit 300] [--memory-gib 8] [--every 1]
     python benchmarks/ipc2023.py --render        # docs/ipc2023.md + plots from the results file
 
-Per domain: `teriyaki learn` on every task of training/easy (skipped when benchmarks/ipc2023/dk/DOMAIN.dk
+Per domain: `teriyaki learn` on every task of training/easy (skipped when trained/ipc2023/DOMAIN.dk
 exists), then every task of testing/easy and testing/medium (or every `--every`-th) with
 `teriyaki plan-task`, lama-first and gbfs, each a separate process under the same wall-clock and
 memory limit. Every returned plan is checked by our validator and the first plan per domain and
 planner also by VAL (when the `val` extra is installed). Scores as in the competition: coverage,
 satisficing (sum of C*/C with reference_costs.json), agile (1 within 1 s, else 1 - log T / log 1800).
-Results are appended to benchmarks/ipc2023/results.jsonl, one line per (task, planner): a killed
+Results are appended to reports/ipc2023_results.jsonl, one line per (task, planner): a killed
 run picks up where it stopped.
 """
 
@@ -35,7 +35,9 @@ from teriyaki.pddl.plan import read_plan
 from teriyaki.pddl.validate import validate
 
 IPC = Path(os.environ.get("TERIYAKI_IPC2023", "../shared/ipc2023-learning"))
-HERE = Path(__file__).parent / "ipc2023"
+ROOT = Path(__file__).resolve().parents[1]
+DK_DIR = ROOT / "trained" / "ipc2023"  # the domain knowledge files: trained artefacts, kept apart from code
+RESULTS = ROOT / "reports" / "ipc2023_results.jsonl"
 DOMAINS = ["blocksworld", "childsnack", "ferry", "floortile", "miconic", "rovers", "satellite", "sokoban",
            "spanner", "transport"]
 PLANNERS = ["teriyaki", "lama-first", "ff", "gbfs"]  # ff, gbfs: our own symbolic searches, no learning
@@ -66,7 +68,7 @@ def run_limited(cmd: list[str], limit: float, memory_gib: float) -> tuple[int | 
 
 
 def learn(domain: str, budget: float, teacher_time: float, memory_gib: float) -> None:
-    dk = HERE / "dk" / f"{domain}.dk"
+    dk = DK_DIR / f"{domain}.dk"
     if dk.exists():
         return
     tasks = sorted((IPC / domain / "training" / "easy").glob("*.pddl"))
@@ -83,7 +85,7 @@ def plan_one(domain: str, task_file: Path, planner: str, limit: float, memory_gi
         plan = Path(tmp) / "plan"
         dom = IPC / domain / "domain.pddl"
         if planner == "teriyaki":
-            cmd = [*TERIYAKI, "plan-task", str(HERE / "dk" / f"{domain}.dk"), str(dom), str(task_file), str(plan),
+            cmd = [*TERIYAKI, "plan-task", str(DK_DIR / f"{domain}.dk"), str(dom), str(task_file), str(plan),
                    "--time-limit", str(limit)]
             plan_file = Path(f"{plan}.1")  # or PLAN.2, below, when the improvement phase wrote one
         else:
@@ -149,7 +151,7 @@ def load_results(path: Path) -> list[dict]:
 
 
 def bench(args: argparse.Namespace) -> None:
-    results_file = HERE / "results.jsonl"
+    results_file = RESULTS
     done = {(r["task"], r["planner"]) for r in load_results(results_file)}
     for domain in args.domains:
         learn(domain, args.learn_budget, args.teacher_time, args.memory_gib)
@@ -180,7 +182,7 @@ def _agile(seconds: float) -> float:
 
 
 def render() -> None:
-    rows = load_results(HERE / "results.jsonl")
+    rows = load_results(RESULTS)
     ref_file = IPC / "reference_costs.json"
     reference = json.loads(ref_file.read_text()) if ref_file.exists() else {}
     reference = {k: v for k, v in reference.items() if v}  # null: no reference cost known
@@ -287,7 +289,7 @@ def _plots(rows: list[dict], reference: dict[str, int]) -> None:
 
 
 def _train_seconds(domain: str) -> float | None:
-    dk = HERE / "dk" / f"{domain}.dk"
+    dk = DK_DIR / f"{domain}.dk"
     if not dk.exists():
         return None
     from safetensors import safe_open  # noqa: PLC0415
@@ -308,7 +310,7 @@ def main() -> None:
     ap.add_argument("--teacher-time", type=float, default=20.0)
     ap.add_argument("--render", action="store_true")
     args = ap.parse_args()
-    HERE.mkdir(parents=True, exist_ok=True)
+    DK_DIR.mkdir(parents=True, exist_ok=True)
     if args.render:
         render()
     else:

@@ -28,7 +28,7 @@ DOMAINS = ["blocksworld", "childsnack", "ferry", "floortile", "miconic", "rovers
 
 
 def step_times(domain: str, task_name: str, steps: int) -> dict:
-    net, _ = load_numpy_relational(ROOT / "benchmarks" / "ipc2023" / "dk" / f"{domain}.dk")
+    net, _ = load_numpy_relational(ROOT / "trained" / "ipc2023" / f"{domain}.dk")
     task = Task.from_files(IPC / domain / "domain.pddl", IPC / domain / "testing" / f"{task_name}.pddl")
     planner = RelationalPlanner(net)
     graphs = planner.graphs(task)

@@ -7,7 +7,7 @@ Each size is a data set made by `teriyaki dataset build --links L` (or `--step 1
 the same name (`links4` defaults to the shipped model). Planners run on the first `--n` test problems:
 bfs (optimal) and Fast Downward only on a few, and not again at a size once they failed on all of them at
 a smaller one; gbfs and the model (masked with a gbfs fallback, and free) on all. Prints one JSON line per
-(size, planner), writes `scaling.json`, `scaling_table.md` and two plots.
+(size, planner), writes reports/scaling.json, and `scaling_table.md` and two plots into --out (docs).
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=100, help="test problems per size for gbfs and the model")
     ap.add_argument("--n-exact", type=int, default=5, help="test problems per size for bfs and Fast Downward")
     ap.add_argument("--timeout", type=float, default=30.0)
-    ap.add_argument("--out", type=Path, default=Path("docs"))
+    ap.add_argument("--out", type=Path, default=Path("docs"), help="tables and plots")
+    ap.add_argument("--data-out", type=Path, default=Path("reports"), help="scaling.json")
     ap.add_argument("--gave-up", nargs="*", default=[], help="planners already known to fail at a smaller size "
                     "(from an earlier run): not tried again")
     args = ap.parse_args()
@@ -84,11 +85,12 @@ def main() -> None:
             if exact and row["valid_pct"] == 0:
                 gave_up.add(name)
     args.out.mkdir(parents=True, exist_ok=True)
-    previous = args.out / "scaling.json"
+    previous = args.data_out / "scaling.json"
     if previous.exists():  # sizes measured by an earlier run and not re-run now are kept
         kept = [r for r in json.loads(previous.read_text())["rows"] if r["size"] not in args.sizes]
         rows = sorted(kept + rows, key=lambda r: SIZES.index(r["size"]) if r["size"] in SIZES else len(SIZES))
-    atomic_write_json(args.out / "scaling.json", {"rows": rows, "timeout_s": args.timeout})
+    args.data_out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(args.data_out / "scaling.json", {"rows": rows, "timeout_s": args.timeout})
     args.sizes = list(dict.fromkeys([*SIZES, *args.sizes]))
     chain = [s for s in args.sizes if s.startswith("links")]
     by = {(r["size"], r["planner"]): r for r in rows}

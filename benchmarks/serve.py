@@ -1,7 +1,7 @@
 """Serving figures: first action seen by an HTTP client of a warm `teriyaki serve`, concurrent streaming
 clients, and the cold-process breakdown of `teriyaki plan` and `teriyaki solve`.
 
-    python benchmarks/serve.py [--problems N] [--clients 50] [--json docs/serve.json]
+    python benchmarks/serve.py [--problems N] [--clients 50] [--json reports/serve.json]
 
 Prints side-by-side figures against the issue's targets and the paper's (GPT-3: 0.815 s mean to the
 first action; Probe: 1.57 s median per MACRO problem as a process). Nothing here is asserted in tests.

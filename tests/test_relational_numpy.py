@@ -14,7 +14,7 @@ from test_relaxed import DOMAINS, IPC, ipc_task, random_states
 
 from teriyaki.model.relational import RelationalPlanner, load_numpy_relational, load_relational
 
-DK = Path(__file__).resolve().parents[1] / "benchmarks" / "ipc2023" / "dk"
+DK = Path(__file__).resolve().parents[1] / "trained" / "ipc2023"
 
 
 @pytest.mark.parametrize("domain", DOMAINS)

@@ -18,7 +18,7 @@ from teriyaki.pddl.validate import validate
 from teriyaki.watchdog import process_age, run_within
 
 IPC = Path(os.environ.get("TERIYAKI_IPC", Path(__file__).resolve().parents[2] / "shared" / "ipc2023-learning"))
-DK = Path(__file__).resolve().parents[1] / "benchmarks" / "ipc2023" / "dk"
+DK = Path(__file__).resolve().parents[1] / "trained" / "ipc2023"
 
 
 def _alive(pid: int) -> bool:

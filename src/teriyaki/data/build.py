@@ -15,7 +15,6 @@ import os
 import statistics
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from tqdm import tqdm
@@ -25,37 +24,13 @@ from ..domains.family import problem_source
 from ..pddl import PDDLError, Task, TeriyakiError, load_domain_text, load_problem
 from ..pddl.plan import read_plan
 from ..pddl.syntax import problem_files, read_text
+from .config import BuildConfig
 from .worker import formats, init_worker, problem_key, solve_one
 
 SPLITS = ("train", "validation", "test")
 
 
-@dataclass
-class BuildConfig:
-    domain: str
-    n: int
-    out: Path
-    seed: int = 1
-    planner: str = "bfs"
-    exclude: list[Path] = field(default_factory=list)
-    workers: int = max(1, os.cpu_count() or 1)
-    executor: str = "local"
-    ray_address: str | None = None  # an existing Ray cluster (else RAY_ADDRESS, else a private local one)
-    timeout: float | None = 60.0
-    n_validation: int = 500
-    n_test: int = 500
-    generator: str | None = None  # FILE.py:FUNCTION or MODULE:FUNCTION; None: the built-in family's
-    params: dict = field(default_factory=dict)  # keyword arguments of the generator (links=5, max_blocks=8, ...)
-    problems: Path | None = None  # a folder of problem files to use instead of a generator
 
-    def identity(self) -> dict:
-        """The settings that define the data; a rerun in the same folder must match them."""
-        return {"domain": str(self.domain), "seed": self.seed, "planner": self.planner, "generator": self.generator,
-                "params": self.params, "problems": str(Path(self.problems).resolve()) if self.problems else None,
-                "exclude": sorted(str(Path(p).resolve()) for p in self.exclude)}
-
-
-# ------------------------------------------------------------------ driver
 def _journal(path: Path) -> dict[str, dict]:
     done: dict[str, dict] = {}
     if path.exists():
@@ -143,6 +118,15 @@ def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
                                 f"--n {cfg.n} (the journal keeps them: rerun with a smaller --n)")
         n_candidates += (cfg.n - len(solved)) * 2 + 20
 
+    splits = _write_splits(cfg, out, domain, solved, done)
+    manifest = _manifest(cfg, text, ids, done, splits, len(excluded), time.perf_counter() - t_start)
+    atomic_write_json(out / "manifest.json", manifest)
+    return manifest
+
+
+def _write_splits(cfg: BuildConfig, out: Path, domain, solved: list[str], done: dict[str, dict]) -> dict:
+    """The first `cfg.n` solved problems split into train / validation / test, written as the paper's JSONL,
+    the chat JSONL and splits.json."""
     chosen = solved[: cfg.n]
     n_train = cfg.n - cfg.n_validation - cfg.n_test
     splits = {"train": chosen[:n_train], "validation": chosen[n_train:n_train + cfg.n_validation],
@@ -159,22 +143,27 @@ def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
         atomic_write_text(out / f"{name}.jsonl", "".join(line + "\n" for line in paper))
         atomic_write_text(out / f"{name}_chat.jsonl", "".join(line + "\n" for line in chat))
     atomic_write_json(out / "splits.json", splits)
+    return splits
 
+
+def _manifest(cfg: BuildConfig, text: str, ids: list[str], done: dict[str, dict], splits: dict,
+              n_excluded: int, seconds: float) -> dict:
+    """What manifest.json says of a build: its settings, the candidates' outcomes, counts, lengths and times."""
     records = [done[pid] for pid in ids]
     status = {s: sum(r["status"] == s for r in records) for s in ("solved", "unsolved", "timeout", "excluded",
                                                                     "invalid")}
     times = [r["seconds"] for r in records if "seconds" in r]
-    manifest = {
+    return {
         "domain": str(cfg.domain), "domain_sha256": hashlib.sha256(text.encode()).hexdigest(),
         "generator": cfg.generator or (None if cfg.problems else str(cfg.domain)), "params": cfg.params,
         "problems": str(cfg.problems) if cfg.problems else None, "seed": cfg.seed, "planner": cfg.planner,
         "timeout_s": cfg.timeout,
-        "excluded_dirs": [str(p) for p in cfg.exclude], "excluded_problems_known": len(excluded),
+        "excluded_dirs": [str(p) for p in cfg.exclude], "excluded_problems_known": n_excluded,
         "candidates": len(ids), "status": status,
         "counts": {k: len(v) for k, v in splits.items()},
         "mean_plan_length": {k: (statistics.mean(done[p]["length"] for p in v) if v else None)
                              for k, v in splits.items()},
-        "timings": {"build_s_this_run": round(time.perf_counter() - t_start, 2),
+        "timings": {"build_s_this_run": round(seconds, 2),
                     "solve_s_total": round(sum(times), 2),
                     "solve_s_median": round(statistics.median(times), 4) if times else None,
                     "solve_s_max": round(max(times), 4) if times else None,
@@ -182,8 +171,6 @@ def build_dataset(cfg: BuildConfig, progress: bool = True) -> dict:
         "files": {"paper_jsonl": [f"{s}.jsonl" for s in SPLITS], "chat_jsonl": [f"{s}_chat.jsonl" for s in SPLITS],
                   "splits": "splits.json", "journal": "results.jsonl"},
     }
-    atomic_write_json(out / "manifest.json", manifest)
-    return manifest
 
 
 def _solve_all(cfg: BuildConfig, out: Path, pending: list[str], excluded: set[str], done: dict[str, dict],

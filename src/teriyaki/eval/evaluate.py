@@ -124,9 +124,10 @@ def evaluate(domain_spec: str, problems_dir: str | Path | None, planner: str, mo
              out: str | Path | None = None, limit: int | None = None, mask: bool = True, fallback: bool = True,
              optimal: bool = True, progress: bool = True, time_limit: float | None = 60.0,
              data: str | Path | None = None, split: str = "test", fallback_planner: str = "auto",
-             open_loop: bool = False) -> dict:
+             open_loop: bool = False, model_options: dict | None = None) -> dict:
     """Table 2 metrics of one planner. Reference lengths: a data set's teacher plans when `data` is given,
-    else bfs's optimum (`optimal=False` skips them)."""
+    else bfs's optimum (`optimal=False` skips them). `model_options`: more of `load_planner`'s options
+    (max_steps, search)."""
     from ..domains import resolve_domain  # noqa: PLC0415
 
     domain = resolve_domain(domain_spec) if data is None else resolve_domain(Path(data) / "domain.pddl")
@@ -137,7 +138,8 @@ def evaluate(domain_spec: str, problems_dir: str | Path | None, planner: str, mo
         from ..model.shipped import load_planner  # noqa: PLC0415
 
         neural = load_planner(domain_spec, domain, model_path, mask=mask,
-                              fallback=fallback_planner if fallback else None, open_loop=open_loop)
+                              fallback=fallback_planner if fallback else None, open_loop=open_loop,
+                              **(model_options or {}))
     outcomes = []
     for f in tqdm(files, desc=f"evaluate {planner}", disable=not progress, file=sys.stderr):
         task = Task.from_files(domain, f)

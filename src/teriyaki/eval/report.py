@@ -3,7 +3,7 @@
 All planners run on the same test problems (the paper's 1000, `../shared/reference/test/problems`),
 one after the other in this process; bfs's plans are the optimum every other row is compared with.
 The paper's own rows are quoted from its Table 2 and labelled as quoted. Writes `results.md`,
-`results.json` and three PNGs into the output folder (atomically).
+`results.json` (into `data_out` if set) and three PNGs into the output folder (atomically).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import sys
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 from tqdm import tqdm
@@ -21,12 +21,9 @@ from ..domains import resolve_domain
 from ..pddl import Task, TeriyakiError
 from ..pddl.syntax import problem_files
 from ..plots import box_plot, validity_curves
+from .config import CHOICES, ReportConfig
 from .evaluate import Outcome, run_one, summarize
 
-DOMAINS = ("joint_bar_macro", "joint_bar_no_macro")
-PLANNERS = ("model", "model-free", "bfs", "gbfs", "fd")
-OPEN_LOOP = ("open-loop", "open-loop-free")  # the shipped open-loop models (the paper's setting), on request
-CHOICES = PLANNERS + OPEN_LOOP
 LABELS = {"model": "teriyaki model, state-fed, masked (default)",
           "model-free": "teriyaki model, state-fed, free (--no-mask --no-fallback)",
           "open-loop": "teriyaki model, open-loop, masked", "open-loop-free": "teriyaki model, open-loop, free "
@@ -50,18 +47,6 @@ COLUMNS = [("solver", "solver"), ("valid %", "valid_pct"), ("goal w/o fallback %
            ("t_avg s", "t_avg_s"), ("t_std s", "t_std_s"), ("first action median s", "first_action_median_s"),
            ("problems", "problems")]
 
-
-@dataclass
-class ReportConfig:
-    problems: Path
-    out: Path
-    planners: tuple[str, ...] = PLANNERS
-    domains: tuple[str, ...] = DOMAINS
-    limit: int | None = None
-    fd_limit: int = 5  # Fast Downward needs 15 s per NO-MACRO problem and cannot ground MACRO: a sample
-    fd_timeout: float = 30.0
-    models: dict[str, Path] = field(default_factory=dict)  # domain -> model folder (default: shipped)
-    curves: dict[str, Path] = field(default_factory=dict)  # label -> training metrics.csv (Figure 4)
 
 
 def run_planners(cfg: ReportConfig, progress: bool = True) -> dict[str, dict[str, list[Outcome]]]:
@@ -132,7 +117,7 @@ def write_report(cfg: ReportConfig, runs: dict[str, dict[str, list[Outcome]]]) -
         validity_curves(out / figures["fig4"], curves)
     else:
         figures.pop("fig4")
-    atomic_write_json(out / "results.json", {"rows": rows, "quoted": quoted, "figures": figures,
+    atomic_write_json(Path(cfg.data_out or out) / "results.json", {"rows": rows, "quoted": quoted, "figures": figures,
                                              "outcomes": {n: {p: [asdict(o) for o in oc] for p, oc in bp.items()}
                                                           for n, bp in runs.items()}})
     atomic_write_text(out / "results.md", _markdown(cfg, rows, quoted, figures, curves))

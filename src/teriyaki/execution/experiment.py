@@ -69,9 +69,12 @@ def summarize(episodes: list[Episode], label: str) -> dict:
     }
 
 
-def write_report(path: str | Path, summaries: list[dict], runs: dict[str, list[Episode]]) -> None:
+def write_report(path: str | Path, summaries: list[dict], runs: dict[str, list[Episode]],
+                 plot: str | Path | None = None) -> None:
+    """Summaries and episodes as JSON at `path`, and the waiting-time box plot at `plot` (default: beside it)."""
     path = Path(path)
     atomic_write_text(path, json.dumps({"summaries": summaries,
                                         "episodes": {k: [asdict(e) for e in v] for k, v in runs.items()}}) + "\n")
-    box_plot(path.with_suffix(".png"), {k: [w for e in v for w in e.waits] for k, v in runs.items()},
+    waits = {k: [w for e in v for w in e.waits] for k, v in runs.items()}
+    box_plot(Path(plot) if plot else path.with_suffix(".png"), waits,
              "waiting time before execution starts (s)")  # the paper's Figure 6

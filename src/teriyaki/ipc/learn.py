@@ -12,14 +12,12 @@ complete one.
 from __future__ import annotations
 
 import math
-import os
 import random
 import signal
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures import TimeoutError as TeacherTimeout
-from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -36,26 +34,7 @@ from ..pddl.validate import validate
 from ..planners import PLANNERS, NoPlan, PlannerTimeout
 from ..planners.external import fast_downward_driver
 from ..planners.postprocess import eliminate_redundant
-
-
-@dataclass
-class LearnConfig:
-    dk: Path
-    domain: Path
-    tasks: list[Path]
-    teacher_time: float = 20.0  # seconds per training task and teacher planner
-    time_budget: float = 3600.0  # seconds for the whole learn run (teacher + training)
-    epochs: int = 40
-    hidden: int = 64
-    iterations: int = 6
-    batch_size: int = 32
-    lr: float = 1e-3
-    value_weight: float = 0.1
-    workers: int = os.cpu_count() or 1
-    seed: int = 0
-    threads: int | None = None
-    max_actions: int | None = 256  # applicable actions scored per training state (sampled softmax)
-    teacher_share: float = 0.5  # of the time budget at most; the tasks not solved by then are left out
+from .config import LearnConfig
 
 
 def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, list[tuple[str, tuple]] | None, str]:
@@ -78,6 +57,8 @@ def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, 
 
 
 def learn(cfg: LearnConfig, progress: bool = True) -> dict:
+    """Solve the training tasks with the teachers, train the relational model on their plans within the time budget,
+    and write the DK file atomically; returns a summary."""
     t0 = time.perf_counter()
     torch.set_num_threads(cfg.threads or 1)
     torch.manual_seed(cfg.seed)

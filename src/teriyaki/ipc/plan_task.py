@@ -22,10 +22,13 @@ from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
 from ..planners import PLANNERS
 from ..planners.postprocess import eliminate_redundant
+from .config import IMPROVE_TIME, TIME_LIMIT
 
 
 @dataclass
 class TaskResult:
+    """What `plan-task` did: whether a valid plan was written, which file, its length, the time and why it stopped."""
+
     solved: bool
     plan_file: Path | None  # the best plan written (PLAN.1, or PLAN.2 when the improvement phase won)
     steps: int | None  # of that plan
@@ -40,7 +43,7 @@ class TaskResult:
 
 
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
-              time_limit: float = 1800.0, fallback: str | None = "ff", improve_time: float = 0.1,
+              time_limit: float = TIME_LIMIT, fallback: str | None = "ff", improve_time: float = IMPROVE_TIME,
               improve_share_of: float | None = None, policy_share: float = 0.5) -> TaskResult:
     """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
     user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial

@@ -34,6 +34,7 @@ class PlanSummary:
 
     @property
     def steps(self) -> int:
+        """Actions emitted, by the model and by the fallback."""
         return self.model_actions + self.fallback_actions
 
     def to_dict(self) -> dict:

@@ -42,10 +42,14 @@ class Condition:
         self.rest: tuple | None = ("and", tuple(rest)) if rest else None
 
     def holds(self, s: int) -> bool:
+        """Whether the condition is true in state `s`."""
         return (s & self.pos) == self.pos and not s & self.neg and (self.rest is None or evaluate(self.rest, s))
 
 
 class CondEffect:
+    """A conditional effect of a ground action: if `cond` holds before the action, add and delete these atoms (bit
+    masks)."""
+
     __slots__ = ("cond", "add", "delete")
 
     def __init__(self, cond: Condition, add: int, delete: int) -> None:
@@ -121,6 +125,7 @@ class ActionGrounder:
         self.g, self.atom_id = grounder, atom_id
 
     def ground(self, schema: ActionSchema, actions: list[GroundAction]) -> None:
+        """Append the ground actions of `schema` (those whose static preconditions hold) to `actions`."""
         compiled = _compile_strips(schema, self.g.static_preds)
         if compiled is not None:
             self._ground_strips(schema, compiled, actions)
@@ -261,6 +266,7 @@ class SuccessorGenerator:
         return (tuple(sure), tuple(check), children)
 
     def applicable(self, s: int) -> list[GroundAction]:
+        """The ground actions applicable in state `s`, read off the precondition trie."""
         out: list[GroundAction] = []
         stack = [self.root]
         if self.small:

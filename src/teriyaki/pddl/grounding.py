@@ -42,6 +42,7 @@ class StaticIndex:
         self._cache: dict[tuple[str, tuple[int, ...]], dict[tuple[str, ...], list[tuple[str, ...]]]] = {}
 
     def match(self, pred: str, known: tuple[tuple[int, str], ...]) -> list[tuple[str, ...]]:
+        """The argument tuples of static `pred` facts that agree with `known` ((position, object) pairs)."""
         positions = tuple(p for p, _ in known)
         key = (pred, positions)
         table = self._cache.get(key)
@@ -54,6 +55,9 @@ class StaticIndex:
 
 
 class Grounder:
+    """Enumerates the bindings of a schema's parameters that satisfy its static (and init-only) preconditions, joining
+    those atoms first."""
+
     def __init__(self, static_preds: set[str], static: StaticIndex, objects_of_type: dict[str, list[str]],
                  atom_id: Callable[[tuple[str, ...]], int], init_only: set[int] | None = None,
                  join: StaticIndex | None = None) -> None:

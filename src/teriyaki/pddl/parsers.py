@@ -24,6 +24,8 @@ from lark import __version__ as lark_version
 
 
 def cache_dir() -> Path | None:
+    """Where parsed domains are cached between processes (TERIYAKI_CACHE_DIR; `off`: nowhere), created if missing; None
+    if unusable."""
     setting = os.environ.get("TERIYAKI_CACHE_DIR")
     if setting == "off":
         return None

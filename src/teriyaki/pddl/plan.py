@@ -26,6 +26,8 @@ class Step:
 
 
 def parse_plan(text: str, file: str | Path | None = None) -> list[Step]:
+    """Plan text in IPC format (`0.00100: (action args)`, `(action args)`, comments after `;`) as steps; a bad line is
+    a one-line error with `file` and line."""
     steps = []
     for lineno, raw in enumerate(text.splitlines(), start=1):
         line = raw.split(";", 1)[0].strip()
@@ -50,6 +52,7 @@ def step_lines(text: str) -> str:
 
 
 def read_plan(path: str | Path) -> list[Step]:
+    """The steps of a plan file (see `parse_plan`)."""
     try:
         text = Path(path).read_text()
     except OSError as e:
@@ -73,4 +76,5 @@ def format_plan(steps: Sequence[object], timestamps: bool = True) -> str:
 
 
 def write_plan(path: str | Path, steps: Iterable[object], timestamps: bool = True) -> None:
+    """Write `steps` to `path` in IPC format, atomically (temp file, then rename)."""
     atomic_write_text(path, format_plan(list(steps), timestamps))

@@ -40,6 +40,8 @@ SUPPORTED_REQUIREMENTS = frozenset(
 
 @dataclass(frozen=True)
 class Atom:
+    """A predicate applied to objects or variables (`?x`)."""
+
     pred: str
     args: tuple[str, ...]
 
@@ -49,6 +51,8 @@ class Atom:
 
 @dataclass(frozen=True)
 class Eq:
+    """`(= a b)` between objects or variables."""
+
     left: str
     right: str
 
@@ -58,6 +62,8 @@ class Eq:
 
 @dataclass(frozen=True)
 class Not:
+    """Negation of a formula."""
+
     arg: Formula
 
     def __str__(self) -> str:
@@ -66,6 +72,8 @@ class Not:
 
 @dataclass(frozen=True)
 class And:
+    """Conjunction of formulas."""
+
     args: tuple[Formula, ...]
 
     def __str__(self) -> str:
@@ -74,6 +82,8 @@ class And:
 
 @dataclass(frozen=True)
 class Or:
+    """Disjunction of formulas."""
+
     args: tuple[Formula, ...]
 
     def __str__(self) -> str:
@@ -110,6 +120,8 @@ class Effect:
 
 @dataclass(frozen=True)
 class ActionSchema:
+    """A lifted action: typed parameters, precondition and effects as parsed."""
+
     name: str
     parameters: tuple[tuple[str, str], ...]
     precondition: Formula
@@ -118,6 +130,8 @@ class ActionSchema:
 
 @dataclass
 class DomainModel:
+    """A parsed domain: types, constants, predicates and action schemas, with its source text and file."""
+
     name: str
     requirements: frozenset[str]
     types: dict[str, str | None]  # type -> parent (None for the root)
@@ -133,6 +147,8 @@ class DomainModel:
 
 @dataclass
 class ProblemModel:
+    """A parsed problem: typed objects, initial facts and goal formula, with its source text and file."""
+
     name: str
     domain_name: str
     objects: dict[str, str]  # object -> type, in source order
@@ -146,6 +162,7 @@ class ProblemModel:
 
 
 def read_text(path: str | Path) -> str:
+    """The text of a file; an unreadable file is a one-line TeriyakiError."""
     try:
         return Path(path).read_text()
     except OSError as e:
@@ -240,6 +257,8 @@ def _parse(kind: type, text: str, file: str | None):
 
 
 def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
+    """Parse domain text (with the `pddl` library), or read it from the cross-process cache when the same
+    text was parsed before."""
     file = str(file) if file is not None else None
     cached = domain_cache_get(text)
     if cached is not None:
@@ -259,15 +278,18 @@ def _root_type_untyped(text: str) -> str:
 
 
 def load_problem_text(text: str, domain: DomainModel, file: str | Path | None = None) -> ProblemModel:
+    """Parse problem text against `domain` (objects typed, facts checked against its predicates)."""
     file = str(file) if file is not None else None
     return _convert_problem(_parse(ProblemParser, text, file), domain, text, file)
 
 
 def load_domain(path: str | Path) -> DomainModel:
+    """Parse the domain file at `path`."""
     return load_domain_text(read_text(path), path)
 
 
 def load_problem(path: str | Path, domain: DomainModel) -> ProblemModel:
+    """Parse the problem file at `path` against `domain`."""
     return load_problem_text(read_text(path), domain, path)
 
 

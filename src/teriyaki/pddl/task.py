@@ -61,10 +61,12 @@ class Task:
 
     @classmethod
     def from_files(cls, domain: str | Path | DomainModel, problem: str | Path) -> Task:
+        """The task of a domain (file or parsed model) and a problem file."""
         d = domain if isinstance(domain, DomainModel) else load_domain(domain)
         return cls(d, load_problem(problem, d))
 
     def atom_id(self, atom: tuple[str, ...]) -> int:
+        """The index of a fluent atom (added to the table if new); a state's bit `i` is atom `i`."""
         return _intern(self.atoms, self.atom_index, atom)
 
     def with_goal(self, facts: Iterable[tuple[str, ...]]) -> Task:
@@ -77,10 +79,12 @@ class Task:
 
     # ------------------------------------------------------------ the simulator
     def applicable_actions(self, state: int) -> list[GroundAction]:
+        """The ground actions whose preconditions hold in `state` (the one simulator every user shares)."""
         return self._generator.applicable(state)
 
     @staticmethod
     def is_applicable(state: int, action: GroundAction) -> bool:
+        """Whether `action`'s precondition holds in `state`."""
         return action.pre.holds(state)
 
     @staticmethod
@@ -114,12 +118,15 @@ class Task:
         return succ
 
     def successor_cache_clear(self) -> None:
+        """Forget the cached successors (memory for long searches)."""
         self._successors.clear()
 
     def is_goal(self, state: int) -> bool:
+        """Whether the goal holds in `state`."""
         return self.goal.holds(state)
 
     def successors(self, state: int) -> Iterator[tuple[GroundAction, State]]:
+        """(action, next state) for every action applicable in `state`."""
         for a in self._generator.applicable(state):
             yield a, self.apply(state, a)
 
@@ -135,6 +142,7 @@ class Task:
         return out
 
     def state_from_facts(self, facts: Iterable[tuple[str, ...]]) -> State:
+        """The state in which exactly these fluent facts hold (static facts are checked, not stored)."""
         s = 0
         for f in facts:
             if f[0] in self.static_predicates:
@@ -143,12 +151,15 @@ class Task:
         return State(s)
 
     def holds(self, state: int, atom: tuple[str, ...]) -> bool:
+        """Whether fact `atom` (static or fluent) holds in `state`."""
         if atom[0] in self.static_predicates:
             return atom in self.static_facts
         i = self.atom_index.get(atom)
         return i is not None and bool(state >> i & 1)
 
     def find_action(self, name: str, args: tuple[str, ...]) -> GroundAction | None:
+        """The ground action `(name args)`, or None if the task has none such (not grounded: its static precondition is
+        false)."""
         return self.action_index.get((name, tuple(args)))
 
     # ------------------------------------------------------------ explanations (validator, SPEM logs)
@@ -164,6 +175,7 @@ class Task:
         return evaluate(self.grounder.ground(f, b), state)
 
     def goal_unsatisfied(self, state: int) -> list[str]:
+        """The goal's conditions that do not hold in `state`, as text (for the validator's and SPEM's messages)."""
         return self.unsatisfied(self.problem.goal, {}, state)
 
 

@@ -11,6 +11,8 @@ from .task import State, Task
 
 @dataclass
 class Failure:
+    """Why a plan is invalid: the step and plan-file line, the kind of failure and a one-line message."""
+
     step: int | None  # 1-based index of the failing step; None for the final goal check
     line: int | None  # line in the plan file
     kind: str  # unknown-action | arity | unknown-object | type | precondition | goal
@@ -24,17 +26,22 @@ class Failure:
 
 @dataclass
 class ValidationResult:
+    """The validator's verdict: valid or not, how many steps applied, and the first failure."""
+
     valid: bool
     steps: int  # number of steps that were applied
     failure: Failure | None = None
     final_state: State | None = None
 
     def to_dict(self) -> dict:
+        """The verdict as JSON-ready data (the CLI's `--json`, the server's /v1/validate)."""
         return {"valid": self.valid, "steps": self.steps,
                 "failure": asdict(self.failure) if self.failure else None}
 
 
 def validate(task: Task, plan: Sequence[Step]) -> ValidationResult:
+    """Replay `plan` on the shared simulator from the initial state: every step must name a known action with well-
+    typed objects whose precondition holds, and the goal must hold at the end."""
     state = task.init
     for i, step in enumerate(plan, start=1):
         problem = _step_problem(task, state, step)

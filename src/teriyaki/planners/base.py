@@ -9,15 +9,18 @@ from ..pddl import GroundAction, TeriyakiError
 
 
 class PlannerTimeout(TeriyakiError):
-    pass
+    """A planner ran past its time limit."""
 
 
 class NoPlan(TeriyakiError):
-    pass
+    """A planner cannot plan this request (e.g. from a state it does not support), or gave up without a plan."""
 
 
 @dataclass
 class SearchResult:
+    """What a symbolic planner returns: the plan (None if none exists or none was found), search counters, seconds and
+    planner-specific stats."""
+
     plan: list[GroundAction] | None  # None: proven unsolvable (or gave up, see `complete`)
     expanded: int = 0
     generated: int = 0
@@ -34,5 +37,6 @@ class Deadline:
         self.at = time.perf_counter() + seconds if seconds else None
 
     def check(self) -> None:
+        """Raise PlannerTimeout once the deadline has passed."""
         if self.at is not None and time.perf_counter() > self.at:
             raise PlannerTimeout("time limit reached")

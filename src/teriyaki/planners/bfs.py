@@ -15,6 +15,8 @@ from .base import Deadline, SearchResult
 
 
 def bfs(task: Task, state: int | None = None, time_limit: float | None = None) -> SearchResult:
+    """Breadth-first search from `state` (default: the initial state): a shortest plan, or None if the goal is
+    unreachable."""
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
     start = task.init if state is None else state

@@ -22,6 +22,7 @@ except ImportError:  # built without a C compiler: the numpy kernel serves
 
 
 def compiled_available() -> bool:
+    """Whether the C kernel (`_ffcore`, built by `pip install -e .`) is importable."""
     return FFCore is not None
 
 
@@ -47,6 +48,7 @@ class CompiledFF:
         return self.evaluate(state)[0]
 
     def evaluate(self, state: int) -> tuple[float, set[int]]:
+        """FF's heuristic value of `state` (INF if the goal is relaxed-unreachable) and its helpful actions' ids."""
         h, helpful = self._core.evaluate(state.to_bytes(self.nbytes, "little"))
         if h < 0:
             return INF, set()

@@ -22,6 +22,8 @@ from .relaxed import INF
 
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None,
             boost: int = 1000) -> SearchResult:
+    """Lazy greedy best-first search with FF and preferred operators (FD's lazy_greedy([ff], preferred=[ff]) with
+    `boost`): a plan, not an optimal one."""
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
     ff = make_ff(task)  # the compiled kernel where it was built, else numpy (same results)

@@ -4,5 +4,7 @@ Models are loaded once and grounded tasks are shared between requests with the s
 and static facts, so a request pays only for decoding: `POST /v1/plan` streams each action as it is
 decoded (NDJSON or SSE), `POST /v1/completions` speaks the OpenAI completions protocol in the paper's
 prompt format, `POST /v1/validate` checks a plan. Layout: `tasks.py` turns request fields into tasks,
-`registry.py` holds the loaded domains and planners, `app.py` has the routes.
+`registry.py` holds the loaded domains and planners, `app.py` builds the app from `routers/` (one per
+area), `deps.py` has the shared state and the key and size checks, `schemas.py` the request bodies,
+`streaming.py` the plan as an async stream, `config.py` the limits, `live.py` the live page's sessions.
 """

@@ -12,7 +12,8 @@ from fastapi import Request, WebSocket
 from pydantic import BaseModel, ValidationError
 
 from ..pddl import TeriyakiError
-from .registry import Limits, Registry
+from .config import Limits
+from .registry import Registry
 
 
 class HTTPFailure(Exception):
@@ -34,6 +35,7 @@ class ServerState:
 
     @property
     def limits(self) -> Limits:
+        """The per-request limits (the registry's)."""
         return self.registry.limits
 
 

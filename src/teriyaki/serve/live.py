@@ -29,6 +29,9 @@ DOMAINS = ("joint_bar_macro", "joint_bar_no_macro", "blocksworld")
 
 
 class LiveSession:
+    """One live page's session: a simulated world, a planner under SPEM (or sense-plan-act) in its own thread, events
+    sent to the page as they happen and the page's commands applied to the world."""
+
     def __init__(self, registry: Registry, send: Callable[[dict], None], domain: str = "joint_bar_macro",
                  planner: str = "model", mode: str = "spem", speed: float = 1.0, seed: int | None = None,
                  action_seconds: float = 1.0, links: int = 4) -> None:
@@ -63,6 +66,7 @@ class LiveSession:
         return out
 
     def snapshot(self, why: str) -> dict:
+        """The world's current state as an event for the page (`why`: what changed it)."""
         world = self.world
         facts = self.task.facts(world.observe())
         out = {"type": "state", "why": why, "t": round(world.now, 3), "facts": [_show(f) for f in facts],
@@ -78,12 +82,14 @@ class LiveSession:
 
     # ------------------------------------------------------------ running
     def start(self) -> None:
+        """Send the layout and first state, then start the monitor's thread."""
         self.send(self.layout())
         self.send(self.snapshot("start"))
         self._thread = threading.Thread(target=self._loop, name="teriyaki-live", daemon=True)
         self._thread.start()
 
     def close(self) -> None:
+        """Stop the world and the monitor's thread (the page went away)."""
         self.world.stop()
         self._changed.set()
         if self._thread is not None:
@@ -91,6 +97,7 @@ class LiveSession:
 
     @property
     def closed(self) -> bool:
+        """Whether the session has stopped, thread included."""
         return self.world.stopped and (self._thread is None or not self._thread.is_alive())
 
     def _loop(self) -> None:
@@ -119,6 +126,7 @@ class LiveSession:
 
     # ------------------------------------------------------------ the page's commands
     def command(self, msg: dict) -> None:
+        """Apply one command from the page (move a joint or block, change the goal, pause, speed, ...)."""
         cmd = msg.get("cmd")
         if cmd == "set-angle" and self.joint_bar:
             joint, angle = str(msg["joint"]), f"angle{int(msg['angle']) % 360}"

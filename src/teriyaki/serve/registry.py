@@ -9,19 +9,13 @@ from pathlib import Path
 
 from ..domains import BUILTIN_DOMAINS, resolve_domain
 from ..model.shipped import load_planner, shipped_model, shipped_relational
+from ..names import FALLBACK_PLANNERS
 from ..pddl import DomainModel, TeriyakiError, load_domain_text
+from .config import Limits
 from .tasks import build_task, template_problem
 
-FALLBACKS = ("auto", "bfs", "gbfs", "ff")
+FALLBACKS = ("auto", *FALLBACK_PLANNERS)
 MODEL_PREFIX = "teriyaki-"  # an OpenAI-style model id: teriyaki-<built-in domain>
-
-
-@dataclass
-class Limits:
-    request_bytes: int = 2_000_000
-    objects: int = 2_000
-    plan_steps: int = 1_000
-    seconds: float = 60.0  # per request: decoding stops after this, the summary says "time-limit"
 
 
 @dataclass
@@ -53,6 +47,7 @@ class Registry:
 
     def planner(self, domain_key: str, domain: DomainModel, model: str | None, mask: bool = True,
                 fallback: str | None = "auto", max_steps: int | None = None):
+        """The loaded planner for a request (loaded at first use, then shared), checked against the limits."""
         if fallback is not None and fallback not in FALLBACKS:
             raise TeriyakiError(f"fallback {fallback!r}: one of {', '.join(FALLBACKS)} or null")
         if max_steps is not None and not 0 < max_steps <= self.limits.plan_steps:
@@ -81,6 +76,7 @@ class Registry:
                     build_task(domain, template_problem(domain))
 
     def listed(self) -> list[dict]:
+        """The served models in OpenAI's /v1/models format."""
         out = [{"id": MODEL_PREFIX + d, "object": "model", "owned_by": "teriyaki", "domain": d}
                for d in BUILTIN_DOMAINS if shipped_model(d) or shipped_relational(d)]
         out += [{"id": name, "object": "model", "owned_by": "local", "path": str(path), "domain": None}

@@ -90,6 +90,7 @@ def paper_prompt_task(domain: DomainModel, prompt: str) -> Task:
 
 
 def goal_facts(task: Task) -> list[str]:
+    """The task's goal conditions as PDDL text, one per conjunct."""
     return [str(c) for c in conjuncts(task.problem.goal)]
 
 

@@ -13,30 +13,15 @@ import json
 import random
 import shutil
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 
 import torch
 
 from ...pddl import TeriyakiError
+from .config import HFTrainConfig
 from .decoding import check_encodable
 from .planner import load_hf
-
-
-@dataclass
-class HFTrainConfig:
-    base_model: Path
-    data: list[Path]
-    out: Path
-    n: int | None = None  # training pairs (default: all)
-    epochs: float = 3.0
-    lr: float = 5e-5
-    batch_size: int = 8
-    lora: bool = False
-    lora_rank: int = 8
-    seed: int = 0
-    threads: int | None = None
-    device: str = field(default_factory=lambda: "cuda" if torch.cuda.is_available() else "cpu")
 
 
 def _pairs(folder: Path, split: str, n: int | None) -> list[dict]:
@@ -102,8 +87,9 @@ def fine_tune(cfg: HFTrainConfig, progress: bool = True) -> dict:
         except ImportError:
             raise TeriyakiError("--lora needs peft: pip install -e '.[hf]'") from None
         model = get_peft_model(model, LoraConfig(r=cfg.lora_rank, lora_alpha=2 * cfg.lora_rank, task_type="CAUSAL_LM"))
-    model.to(cfg.device)
-    before = _loss(model, val, cfg.batch_size, pad, cfg.device) if val else None
+    device = cfg.device or ("cuda" if torch.cuda.is_available() else "cpu")
+    model.to(device)
+    before = _loss(model, val, cfg.batch_size, pad, device) if val else None
     optimizer = torch.optim.AdamW([p for p in model.parameters() if p.requires_grad], lr=cfg.lr)
     rng = random.Random(cfg.seed)
     epoch_losses: list[float] = []
@@ -115,8 +101,8 @@ def fine_tune(cfg: HFTrainConfig, progress: bool = True) -> dict:
         rng.shuffle(order)
         losses = []
         for ids, labels, mask in _batches(order, cfg.batch_size, pad):
-            out = model(input_ids=ids.to(cfg.device), attention_mask=mask.to(cfg.device),
-                        labels=labels.to(cfg.device))
+            out = model(input_ids=ids.to(device), attention_mask=mask.to(device),
+                        labels=labels.to(device))
             optimizer.zero_grad()
             out.loss.backward()
             optimizer.step()
@@ -127,7 +113,7 @@ def fine_tune(cfg: HFTrainConfig, progress: bool = True) -> dict:
         epoch_losses.append(sum(losses) / len(losses))
         if progress:
             print(f"hf fine-tune: epoch {len(epoch_losses)} loss {epoch_losses[-1]:.4f}", flush=True)
-    after = _loss(model, val, cfg.batch_size, pad, cfg.device) if val else None
+    after = _loss(model, val, cfg.batch_size, pad, device) if val else None
     if cfg.lora:
         model = model.merge_and_unload()
     tmp = cfg.out.with_name(cfg.out.name + ".tmp")

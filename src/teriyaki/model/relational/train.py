@@ -12,7 +12,7 @@ import random
 import statistics
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from itertools import zip_longest
 from pathlib import Path
 
@@ -26,27 +26,10 @@ from ...pddl.validate import validate
 from ..metrics import write_metrics
 from ..pairs import Pair, load_pairs
 from .checkpoint import load_relational, save_relational
+from .config import RelationalTrainConfig
 from .graph import ActionSet, Graph, TaskGraphs, Vocabulary, collate
 from .network import RelationalConfig, RelationalNet
 from .planner import RelationalPlanner
-
-
-@dataclass
-class RelationalTrainConfig:
-    data: list[Path]
-    out: Path
-    schedule: list[int] = field(default_factory=lambda: [500, 1000, 2000])
-    init: Path | None = None
-    epochs: float = 10.0  # per stage, over that stage's samples
-    seed: int = 0
-    batch_size: int = 32
-    lr: float = 1e-3
-    hidden: int = 64
-    iterations: int = 6
-    value_weight: float = 0.1
-    eval_n: int = 100
-    threads: int | None = None
-
 
 CSV_FIELDS = ["train_pairs", "train_samples", "steps", "seconds", "train_loss", "val_action_acc",
               "greedy_valid_pct", "greedy_mean_steps", "search_valid_pct", "search_mean_steps", "teacher_mean_steps"]

@@ -9,7 +9,6 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
@@ -20,6 +19,7 @@ from ...pddl import TeriyakiError
 from ..metrics import planning_metrics, write_metrics
 from ..pairs import load_pairs
 from .checkpoint import extend_positions, extend_vocabulary, load_checkpoint, save_checkpoint
+from .config import TrainConfig
 from .data import IGNORE, encode_pairs, symbols_of, to_tensors
 from .gpt import GPT, GPTConfig
 from .open_loop import OpenLoopPlanner, encode_open_loop
@@ -31,28 +31,6 @@ SETTINGS = {
     "state-fed": (encode_pairs, lambda pair: len(pair.plan) + 1, NeuralPlanner),  # one sample per step
     "open-loop": (encode_open_loop, lambda pair: 1, OpenLoopPlanner),  # the paper's: one sample per plan
 }
-
-
-@dataclass
-class TrainConfig:
-    data: Path
-    out: Path
-    schedule: list[int] = field(default_factory=lambda: [500, 1000, 2000, 4000, 8000])
-    init: Path | None = None
-    epochs: float = 5.0  # per stage, over that stage's training subset
-    seed: int = 0
-    batch_size: int = 128
-    lr: float = 3e-3
-    # Small on purpose: on 2 CPU cores, epochs matter more than width. Measured on 1000 MACRO pairs in the
-    # same 5 minutes: d=96, 3 layers, 12 epochs -> 95% free-valid; d=128, 4 layers, 6 epochs -> 13%.
-    n_layer: int = 3
-    n_head: int = 4
-    n_embd: int = 96
-    eval_n: int = 200  # validation problems planned after each snapshot
-    mix: Path | None = None  # a second data set (e.g. the other domain) whose training pairs join every stage
-    mix_n: int = 2000
-    threads: int | None = None
-    setting: str = "state-fed"  # or "open-loop" (the paper's)
 
 
 CSV_FIELDS = ["train_pairs", "mix_pairs", "train_samples", "steps", "seconds", "train_loss", "val_loss",

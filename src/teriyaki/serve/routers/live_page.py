@@ -22,6 +22,7 @@ router = APIRouter()
 
 @router.get("/", dependencies=[Depends(g) for g in GUARDS])
 async def root() -> RedirectResponse:
+    """The live page."""
     return RedirectResponse("/ui/")
 
 

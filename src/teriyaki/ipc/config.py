@@ -1,0 +1,35 @@
+"""`teriyaki learn`'s settings and their defaults (the CLI passes only what the user gave)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+
+@dataclass
+class LearnConfig:
+    """What `teriyaki learn` does: teachers' time per task, the whole run's budget and the relational model's training
+    settings."""
+
+    dk: Path
+    domain: Path
+    tasks: list[Path]
+    teacher_time: float = 20.0  # seconds per training task and teacher planner
+    time_budget: float = 3600.0  # seconds for the whole learn run (teacher + training)
+    epochs: int = 40
+    hidden: int = 64
+    iterations: int = 6
+    batch_size: int = 32
+    lr: float = 1e-3
+    value_weight: float = 0.1
+    workers: int = os.cpu_count() or 1
+    seed: int = 0
+    threads: int | None = None
+    max_actions: int | None = 256  # applicable actions scored per training state (sampled softmax)
+    teacher_share: float = 0.5  # of the time budget at most; the tasks not solved by then are left out
+
+
+# plan-task's defaults (the function's signature and the CLI both read these)
+TIME_LIMIT = 1800.0  # seconds, the competition's
+IMPROVE_TIME = 0.1  # share of the time limit for a second plan by ff from the initial state
