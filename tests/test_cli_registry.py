@@ -39,6 +39,15 @@ def _choices(parser: argparse.ArgumentParser, option: str) -> set[str] | None:
     return None
 
 
+def test_areas_list_the_commands_they_add() -> None:
+    from teriyaki.cli import AREAS
+
+    for area, commands in AREAS.items():
+        for command in commands:  # each command's parser alone: the add function named after it exists
+            assert set(_subcommands(build_parser(command))) - {"dataset build"} == {command}, area
+    assert set(_subcommands(build_parser())) - {"dataset build"} == {c for cs in AREAS.values() for c in cs}
+
+
 def test_names_are_the_registries_keys() -> None:
     assert names.SYMBOLIC_PLANNERS == tuple(PLANNERS)
     assert names.BUILTIN_DOMAINS == tuple(BUILTIN_DOMAINS)

@@ -9,15 +9,19 @@ use, so `teriyaki --help` and a cold `teriyaki plan` stay fast.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 
 from ..pddl.errors import TeriyakiError
-from . import ipc, planning, serving, symbolic, training
 
 EXIT_BAD_INPUT = 2
 INFERENCE_COMMANDS = ("plan", "evaluate", "simulate", "report", "plan-task", "serve")
-AREAS = (symbolic, training, planning, ipc, serving)
+# Each area module and the commands its COMMANDS add (tests/test_cli_registry.py checks the two agree); a
+# command line imports only its own area, so `teriyaki plan` never builds the training commands' help.
+AREAS = {"symbolic": ("validate", "solve", "generate"), "training": ("dataset", "train"),
+         "planning": ("plan", "evaluate", "simulate", "report"), "ipc": ("learn", "plan-task"),
+         "serving": ("serve",)}
 
 
 def _inference_threads() -> None:
@@ -27,19 +31,24 @@ def _inference_threads() -> None:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The parser of every command (each area's `COMMANDS` add theirs)."""
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser of every command (each area's `COMMANDS` add theirs), or of `command` alone (its area's
+    module imported, no other: a cold `teriyaki plan` builds one parser)."""
     p = argparse.ArgumentParser(prog="teriyaki", description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="command", required=True)
-    for area in AREAS:
-        for add in area.COMMANDS:
-            add(sub)
+    for area, commands in AREAS.items():
+        if command is None or command in commands:
+            for add in importlib.import_module(f"{__name__}.{area}").COMMANDS:
+                if command is None or add.__name__ == "add_" + command.replace("-", "_"):
+                    add(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run one command; the exit code: 0 done, 1 no plan / invalid, 2 bad input, 130 interrupted."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else argv
+    known = {c for commands in AREAS.values() for c in commands}
+    args = build_parser(argv[0] if argv and argv[0] in known else None).parse_args(argv)
     if args.command in INFERENCE_COMMANDS:
         _inference_threads()
     limit = getattr(args, "wall_limit", lambda a: None)(args)

@@ -10,7 +10,6 @@ registered here with `register_family`, or by a package through the `teriyaki.mo
 from __future__ import annotations
 
 import importlib
-from importlib.metadata import entry_points
 from pathlib import Path
 
 from ..pddl import DomainModel, TeriyakiError
@@ -44,6 +43,8 @@ def family_class(name: str) -> type[Planner]:
     """The planner class of family `name`, imported now."""
     target = FAMILIES.get(name)
     if target is None:
+        from importlib.metadata import entry_points  # noqa: PLC0415 (~25 ms: only for a name not registered here)
+
         found = [ep for ep in entry_points(group=ENTRY_POINTS) if ep.name == name]
         if not found:
             raise TeriyakiError(f"model family {name!r} is not known (known: {', '.join(sorted(FAMILIES))})")
