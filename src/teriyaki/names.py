@@ -5,6 +5,6 @@ its registry."""
 SYMBOLIC_PLANNERS = ("bfs", "gbfs", "ff", "fd", "fd-opt")  # planners.PLANNERS
 FALLBACK_PLANNERS = ("bfs", "gbfs", "ff")  # those that plan from any state (the model's fallback; fd cannot)
 BUILTIN_DOMAINS = ("joint_bar_macro", "joint_bar_no_macro", "blocksworld")  # domains.BUILTIN_DOMAINS
-MODEL_FAMILIES = ("sequence", "open-loop", "relational")  # model.families.FAMILIES (checkpoint families)
+MODEL_FAMILIES = ("sequence", "open-loop", "open-loop-notes", "relational")  # model.families.FAMILIES
 TRAINED_ARCHS = ("sequence", "relational")  # what `teriyaki train --arch` trains (open-loop: --open-loop)
 SPEM_MODES = ("spem", "sense-plan-act", "naive")  # execution.spem.MODES

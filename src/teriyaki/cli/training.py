@@ -80,6 +80,8 @@ def add_train(sub: argparse._SubParsersAction) -> None:
                    "passing over atoms, scores applicable actions (any objects, any number)")
     t.add_argument("--open-loop", action="store_true", help="sequence: the paper's setting, one sample per plan "
                    "(the problem -> the whole plan); default: state-fed, one sample per step")
+    t.add_argument("--notes", action="store_true", help="with --open-loop: the model also writes the state it "
+                   "expects after each action (its own notes, never the engine's)")
     t.add_argument("--quiet", action="store_true")
     g = t.add_argument_group("schedule and optimiser")
     g.add_argument("--schedule", type=_schedule, help="training-set sizes in pairs, comma-separated (" +
@@ -136,8 +138,11 @@ def run_train(args: argparse.Namespace) -> int:
 
     if len(args.data) > 1:
         raise TeriyakiError("--data: the sequence model trains on one data set (use --mix for a second)")
-    cfg = TrainConfig(data=Path(args.data[0]), out=Path(args.out), setting="open-loop" if args.open_loop else
-                      "state-fed", **given(args, TrainConfig, TRAIN_OPTIONS, TRAIN_RENAME))
+    if args.notes and not args.open_loop:
+        raise TeriyakiError("--notes is for --open-loop models")
+    setting = ("open-loop-notes" if args.notes else "open-loop") if args.open_loop else "state-fed"
+    cfg = TrainConfig(data=Path(args.data[0]), out=Path(args.out), setting=setting,
+                      **given(args, TrainConfig, TRAIN_OPTIONS, TRAIN_RENAME))
     train(cfg, progress=not args.quiet)
     print(f"model written to {args.out} (metrics.csv, validity.png, snapshots/)", file=sys.stderr)
     return 0

@@ -22,6 +22,7 @@ ENTRY_POINTS = "teriyaki.model_families"
 FAMILIES: dict[str, str | type[Planner]] = {
     "sequence": "teriyaki.model.sequence.planner:NeuralPlanner",  # state-fed GPT over PDDL tokens
     "open-loop": "teriyaki.model.sequence.open_loop:OpenLoopPlanner",  # the paper's setting
+    "open-loop-notes": "teriyaki.model.sequence.open_loop_notes:OpenLoopNotesPlanner",  # + its own state notes
     "relational": "teriyaki.model.relational.planner:RelationalPlanner",  # message passing over atoms
 }
 
@@ -34,8 +35,8 @@ def register_family(name: str, target: str | type[Planner]) -> None:
 def checkpoint_family(path: str | Path) -> str:
     """The family name of the checkpoint at `path` (a folder with config.json, or a relational DK file)."""
     arch = checkpoint_arch(path)
-    if arch == "sequence" and checkpoint_setting(path) == "open-loop":
-        return "open-loop"
+    if arch == "sequence" and checkpoint_setting(path) in ("open-loop", "open-loop-notes"):
+        return checkpoint_setting(path)
     return arch
 
 

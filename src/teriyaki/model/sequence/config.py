@@ -25,4 +25,4 @@ class TrainConfig:
     mix: Path | None = None  # a second data set (e.g. the other domain) whose training pairs join every stage
     mix_n: int = 2000
     threads: int | None = None
-    setting: str = "state-fed"  # or "open-loop" (the paper's)
+    setting: str = "state-fed"  # or "open-loop" (the paper's), "open-loop-notes" (+ the model's own state notes)

@@ -67,8 +67,12 @@ class StepEncoder:
         return ids
 
     def prompt(self, state: int) -> list[int]:
-        return [*self.head, *self.goal, self.state_marker, *(t for i in self._bits(state) for t in self.atom(i)),
-                self.plan_marker]
+        """The step's prompt: tag, goal, `state`, then `:plan`."""
+        return [*self.head, *self.goal, *self.state(state), self.plan_marker]
+
+    def state(self, state: int) -> list[int]:
+        """`:state` and the fluent atoms true in `state`, in canonical order."""
+        return [self.state_marker, *(t for i in self._bits(state) for t in self.atom(i))]
 
     def action(self, a: GroundAction) -> list[int]:
         ids = self._actions.get(a.id)

@@ -23,6 +23,7 @@ from .config import TrainConfig
 from .data import IGNORE, encode_pairs, symbols_of, to_tensors
 from .gpt import GPT, GPTConfig
 from .open_loop import OpenLoopPlanner, encode_open_loop
+from .open_loop_notes import OpenLoopNotesPlanner, encode_open_loop_notes
 from .planner import NeuralPlanner
 from .tokenizer import Tokenizer
 
@@ -30,6 +31,7 @@ from .tokenizer import Tokenizer
 SETTINGS = {
     "state-fed": (encode_pairs, lambda pair: len(pair.plan) + 1, NeuralPlanner),  # one sample per step
     "open-loop": (encode_open_loop, lambda pair: 1, OpenLoopPlanner),  # the paper's: one sample per plan
+    "open-loop-notes": (encode_open_loop_notes, lambda pair: 1, OpenLoopNotesPlanner),  # + the model's state notes
 }
 
 
