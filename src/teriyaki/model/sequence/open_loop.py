@@ -20,7 +20,7 @@ import numpy as np
 
 from ...pddl import GroundAction
 from .encoding import StepEncoder
-from .planner import NeuralPlanner, SequenceStream, _Trie
+from .planner import NeuralPlanner, SequenceStream
 from .tokenizer import END, Tokenizer
 
 SETTING = "open-loop"
@@ -62,15 +62,7 @@ class OpenLoopStream(SequenceStream):
         return logits
 
     def _masked_step(self, enc: StepEncoder, visited: set[int], block: int) -> tuple[GroundAction | None, str]:
-        task, state = self.task, self.state
-        root = _Trie()
-        for a in task.applicable_actions(state):
-            if task.apply(state, a) in visited:
-                continue
-            node = root
-            for t in enc.action(a):
-                node = node.children.setdefault(t, _Trie())
-            node.action = a
+        root = self._action_trie(enc, visited)
         if not root.children:
             return None, "no-action"
         node = root

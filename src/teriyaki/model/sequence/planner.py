@@ -75,7 +75,8 @@ class SequenceStream(PlanStream):
             s.total_s = time.perf_counter() - t0
 
     # -------------------------------------------------------------- one action, masked
-    def _masked_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
+    def _action_trie(self, enc: StepEncoder, visited: set[int]) -> _Trie:
+        """The token trie of the actions applicable now that do not return to a visited state: the mask."""
         task, state = self.task, self.state
         root = _Trie()
         for a in task.applicable_actions(state):
@@ -85,10 +86,14 @@ class SequenceStream(PlanStream):
             for t in enc.action(a):
                 node = node.children.setdefault(t, _Trie())
             node.action = a
+        return root
+
+    def _masked_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
+        root = self._action_trie(enc, visited)
         if not root.children:
             return None, "no-action"
         model = self.planner.model
-        pending = enc.prompt(state)
+        pending = enc.prompt(self.state)
         cache = None
         node = root
         while node.action is None:
