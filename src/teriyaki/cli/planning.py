@@ -44,11 +44,11 @@ def add_plan(sub: argparse._SubParsersAction) -> None:
     o.add_argument("--api-key", help="default: OPENAI_API_KEY")
     h = pl.add_argument_group("--backend hf", "a local Hugging Face model (--model DIR), open-loop, masked unless "
                               "--no-mask")
-    h.add_argument("--temperature", type=float, default=0.0, help="the paper: 0")
-    h.add_argument("--max-tokens", type=int, default=1024)
-    h.add_argument("--presence-penalty", type=float, default=0.0, help="the paper: 0")
-    h.add_argument("--frequency-penalty", type=float, default=0.0, help="the paper: 0")
-    h.add_argument("--stop", default="END", help="stop sequence (the paper: END)")
+    h.add_argument("--temperature", type=float, help="default 0, as the paper")
+    h.add_argument("--max-tokens", type=int, help="default 1024")
+    h.add_argument("--presence-penalty", type=float, help="default 0, as the paper")
+    h.add_argument("--frequency-penalty", type=float, help="default 0, as the paper")
+    h.add_argument("--stop", help="stop sequence (default END, as the paper)")
     pl.set_defaults(func=run_plan)
 
 
@@ -89,10 +89,9 @@ def _hf_planner(args: argparse.Namespace, domain):
         raise TeriyakiError(f"--backend hf needs the hf extra: pip install -e '.[hf]' ({e.name} missing)") from None
     if not args.model:
         raise TeriyakiError("--backend hf needs --model DIR (a model folder made by `train --backend hf`)")
-    return HFPlanner.load(args.model, mask=not args.no_mask, fallback=_symbolic_fallback(args, domain),
-                          max_tokens=args.max_tokens, temperature=args.temperature,
-                          presence_penalty=args.presence_penalty, frequency_penalty=args.frequency_penalty,
-                          stop=args.stop)
+    decoding = {k: getattr(args, k) for k in ("max_tokens", "temperature", "presence_penalty", "frequency_penalty",
+                                             "stop") if getattr(args, k) is not None}  # else HFPlanner's defaults
+    return HFPlanner.load(args.model, mask=not args.no_mask, fallback=_symbolic_fallback(args, domain), **decoding)
 
 
 def _openai_planner(args: argparse.Namespace, domain):

@@ -88,7 +88,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
                    _both("schedule").replace(", ", ",").replace("[", "").replace("]", "") + ")")
     g.add_argument("--init", type=Path, help="start from this model (transfer, e.g. MACRO -> NO-MACRO)")
     g.add_argument("--epochs", type=float, help="epochs per schedule stage (" + _both("epochs") + ")")
-    g.add_argument("--seed", type=int, help="default 0")
+    g.add_argument("--seed", type=int, help=_both("seed"))
     g.add_argument("--batch-size", type=int, help=_both("batch_size"))
     g.add_argument("--lr", type=float, help=_both("lr"))
     g.add_argument("--eval-n", type=int, help="validation problems planned after each stage (" + _both("eval_n") + ")")
