@@ -35,8 +35,9 @@ def register_family(name: str, target: str | type[Planner]) -> None:
 def checkpoint_family(path: str | Path) -> str:
     """The family name of the checkpoint at `path` (a folder with config.json, or a relational DK file)."""
     arch = checkpoint_arch(path)
-    if arch == "sequence" and checkpoint_setting(path) in ("open-loop", "open-loop-notes"):
-        return checkpoint_setting(path)
+    if arch == "sequence":  # the open-loop variants share the sequence model's files, their setting says which
+        setting = checkpoint_setting(path)
+        return setting if setting in ("open-loop", "open-loop-notes") else arch
     return arch
 
 

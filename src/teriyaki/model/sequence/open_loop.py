@@ -46,12 +46,15 @@ class OpenLoopStream(SequenceStream):
         if not hasattr(self, "_pending"):
             self._pending = enc.prompt(self.state)  # the problem: the only tokens the engine ever writes
             self._cache, self._fed = None, 0
-        p = self.planner
-        block = getattr(p.model, "block_size", None) or p.model.config.block_size
         try:
-            return (self._masked_step if p.mask else self._free_step)(enc, visited, block)
+            return (self._masked_step if self.planner.mask else self._free_step)(enc, visited, self._block_size())
         except ValueError:  # the sequence outgrew the model's block size
             return None, "max-steps"
+
+    def _block_size(self) -> int:
+        """How many tokens the model's context holds (numpy and torch models name it differently)."""
+        model = self.planner.model
+        return getattr(model, "block_size", None) or model.config.block_size
 
     def _logits(self, block: int) -> np.ndarray:
         if self._fed + len(self._pending) > block:

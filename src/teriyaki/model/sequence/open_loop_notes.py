@@ -44,9 +44,8 @@ class OpenLoopNotesStream(OpenLoopStream):
     def _step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
         action, reason = super()._step(enc, visited)
         if action is not None:
-            block = getattr(self.planner.model, "block_size", None) or self.planner.model.config.block_size
             try:
-                self._write_note(enc, block)
+                self._write_note(enc, self._block_size())
             except ValueError:  # the block is full: the next step stops at max-steps
                 pass
         return action, reason
