@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 
 from ..pddl.errors import TeriyakiError
-from ..serve.config import Limits
+from ..serve.config import Limits, ServerOptions
 from .options import default_of, given
 
 LIMIT_OPTIONS = ("max_request_bytes", "max_objects", "max_steps", "time_limit")
@@ -18,12 +17,22 @@ LIMIT_RENAME = {"max_request_bytes": "request_bytes", "max_objects": "objects", 
 
 def add_serve(sub: argparse._SubParsersAction) -> None:
     sv = sub.add_parser("serve", help="an HTTP planning server: streaming /v1/plan, OpenAI-style /v1/completions")
-    sv.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1: this machine only)")
+    sv.add_argument("--host", default="127.0.0.1", help="interface (default 127.0.0.1: this machine only; any other "
+                    "needs an API key or --insecure)")
     sv.add_argument("--port", type=int, default=8000)
-    sv.add_argument("--api-key", help="require this key (Authorization: Bearer KEY or X-API-Key); "
-                    "default: TERIYAKI_API_KEY, else none")
+    sv.add_argument("--api-key", action="append", default=[], metavar="KEY",
+                    help="accept this key (Authorization: Bearer KEY or X-API-Key; repeatable, each key its own "
+                    "rate limit); default: TERIYAKI_API_KEY (comma-separated), else none")
+    sv.add_argument("--insecure", action="store_true", help="allow a non-loopback --host without an API key")
     sv.add_argument("--model", action="append", default=[], metavar="NAME=DIR",
                     help="serve a trained model under NAME (repeatable); the shipped models are always served")
+    sv.add_argument("--workers", type=int, default=1, help="server processes sharing the port (default 1)")
+    sv.add_argument("--threads", type=int, help=f"planning threads per worker (default "
+                    f"{default_of(ServerOptions, 'threads')})")
+    sv.add_argument("--rate-limit", type=float, metavar="R", help="requests per second per API key (per client "
+                    "address without keys), shared by the workers; over it: 429 (default: unlimited)")
+    sv.add_argument("--rate-burst", type=int, metavar="B", help=f"requests a key may make at once before the rate "
+                    f"applies (default {default_of(ServerOptions, 'burst')})")
     sv.add_argument("--no-preload", action="store_true", help="load models at their first request")
     sv.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
     g = sv.add_argument_group("limits per request")
@@ -37,10 +46,9 @@ def add_serve(sub: argparse._SubParsersAction) -> None:
 
 def run_serve(args: argparse.Namespace) -> int:
     try:
-        import uvicorn  # noqa: PLC0415 (optional: the serve extra)
+        import uvicorn  # noqa: F401, PLC0415 (optional: the serve extra)
 
-        from ..serve.app import create_app  # noqa: PLC0415
-        from ..serve.registry import Registry  # noqa: PLC0415
+        from ..serve import launch  # noqa: PLC0415
     except ImportError as e:
         raise TeriyakiError(f"serve needs the serve extra: pip install -e '.[serve]' ({e.name} missing)") from None
     models = {}
@@ -49,16 +57,16 @@ def run_serve(args: argparse.Namespace) -> int:
         if not sep or not Path(path, "model.safetensors").exists():
             raise TeriyakiError(f"--model {item}: expected NAME=DIR with DIR/model.safetensors")
         models[name] = Path(path)
-    registry = Registry(models=models, limits=Limits(**given(args, Limits, LIMIT_OPTIONS, LIMIT_RENAME)))
-    if not args.no_preload:
-        registry.preload()
-    key = args.api_key or os.environ.get("TERIYAKI_API_KEY") or None
-    if args.host not in ("127.0.0.1", "localhost", "::1") and key is None:
-        print(f"teriyaki serve: warning: listening on {args.host} without an API key", file=sys.stderr)
-    print(f"teriyaki serve: http://{args.host}:{args.port} ({len(registry.listed())} models"
-          f"{', API key required' if key else ''})", file=sys.stderr, flush=True)
-    uvicorn.run(create_app(registry, key), host=args.host, port=args.port, log_level=args.log_level,
-                timeout_graceful_shutdown=5)
+    keys = tuple(args.api_key) or tuple(k for k in os.environ.get("TERIYAKI_API_KEY", "").split(",") if k)
+    if args.rate_limit is not None and args.rate_limit <= 0:
+        raise TeriyakiError(f"--rate-limit {args.rate_limit:g}: requests per second must be positive")
+    options = ServerOptions(api_keys=keys, rate=args.rate_limit,
+                            **given(args, ServerOptions, ("threads", "rate_burst"), {"rate_burst": "burst"}))
+    if options.threads < 1 or options.burst < 1:
+        raise TeriyakiError("--threads and --rate-burst: at least 1")
+    launch.check_exposure(args.host, options, args.insecure)
+    limits = Limits(**given(args, Limits, LIMIT_OPTIONS, LIMIT_RENAME))
+    launch.serve(models, limits, options, args.host, args.port, args.workers, not args.no_preload, args.log_level)
     return 0
 
 

@@ -10,13 +10,15 @@ stream; a family writes its stream's `_run` and, if it loads from a checkpoint f
 
 from __future__ import annotations
 
+import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
 from ..pddl import DomainModel, GroundAction, Task, TeriyakiError
+from ..planners.base import PlannerCancelled, cancel_scope
 
 
 @dataclass
@@ -57,18 +59,49 @@ class PlanStream:
         self.state = task.init if state is None else state
         self.summary = self.summary_type()
         self.plan: list[GroundAction] = []
-        self._cancelled = False
+        self.on_stopped: Callable[[float], None] | None = None  # called once after a cancel, with its latency
+        self.cancel_latency_s: float | None = None  # from cancel() to this stream's work stopping
+        self._token = threading.Event()  # read by the searches of this stream's steps (cancel_scope)
+        self._cancel_at = 0.0
+        self._busy = False
+        self._stop_lock = threading.Lock()
         self._iter = self._run()
 
+    @property
+    def _cancelled(self) -> bool:
+        return self._token.is_set()
+
     def cancel(self) -> None:
-        """Stop after the action being decided (checked by `_run` between actions)."""
-        self._cancelled = True
+        """Stop now: the decoder between two actions, a search (fallback, value search) at its next check."""
+        if self._token.is_set():
+            return
+        self._cancel_at = time.perf_counter()
+        self._token.set()
+        if not self._busy:  # no step running: nothing left to stop
+            self._stopped()
+
+    def _stopped(self) -> None:
+        with self._stop_lock:
+            if self.cancel_latency_s is not None:
+                return
+            self.cancel_latency_s = time.perf_counter() - self._cancel_at
+            if not self.summary.reached_goal:
+                self.summary.stop_reason = "cancelled"
+        if self.on_stopped is not None:
+            self.on_stopped(self.cancel_latency_s)
 
     def __iter__(self) -> Iterator[GroundAction]:
         return self
 
     def __next__(self) -> GroundAction:
-        return next(self._iter)
+        self._busy = True
+        try:
+            with cancel_scope(self._token):
+                return next(self._iter)
+        finally:
+            self._busy = False
+            if self._token.is_set():
+                self._stopped()
 
     def _run(self) -> Iterator[GroundAction]:
         raise NotImplementedError
@@ -86,6 +119,9 @@ class PlanStream:
 
         try:
             result = PLANNERS[self.planner.fallback](self.task, state=self.state, time_limit=time_limit)
+        except PlannerCancelled:
+            self.summary.stop_reason = "cancelled"
+            return
         except TeriyakiError as e:  # its timeout: the plan stops short of the goal, and the summary says why
             self.summary.error = str(e)
             return

@@ -56,16 +56,17 @@ def new_parser(kind: type):
         return kind()
 
 
-# The converter's source is part of the cache key (a changed converter must not read old pickles); named by
-# path so that this module, which syntax.py imports, does not import syntax.py back.
-CONVERTER_SOURCE = Path(__file__).with_name("syntax.py")
+# The converter's and the model's sources are part of the cache key (a changed converter or model class must
+# not read old pickles); named by path so that this module, which syntax.py imports, does not import it back.
+CONVERTER_SOURCES = (Path(__file__).with_name("syntax.py"), Path(__file__).with_name("lifted.py"))
 
 
 def _domain_cache_file(text: str) -> Path | None:
     folder = cache_dir()
     if folder is None:
         return None
-    key = hashlib.sha256(CONVERTER_SOURCE.read_bytes() + b"\x00" + text.encode()).hexdigest()[:32]
+    sources = b"".join(p.read_bytes() for p in CONVERTER_SOURCES)
+    key = hashlib.sha256(sources + b"\x00" + text.encode()).hexdigest()[:32]
     return folder / f"domain-{key}.pickle"
 
 

@@ -8,7 +8,6 @@ rejected here, with the file and line of the offending token.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
 
 from lark import UnexpectedInput
@@ -23,140 +22,23 @@ from pddl.parser.domain import DomainParser
 from pddl.parser.problem import ProblemParser
 
 from .errors import PDDLError, TeriyakiError, line_of
-from .parsers import domain_cache_get, domain_cache_put, new_parser
-
-SUPPORTED_REQUIREMENTS = frozenset(
-    {
-        "strips", "typing", "equality", "negative-preconditions", "disjunctive-preconditions",
-        "conditional-effects", "universal-preconditions", "existential-preconditions",
-        "quantified-preconditions", "adl",
-    }
+from .lifted import (  # noqa: F401 (re-exported: the other modules import the model from here)
+    SUPPORTED_REQUIREMENTS,
+    TRUE,
+    ActionSchema,
+    And,
+    Atom,
+    DomainModel,
+    Effect,
+    Eq,
+    Formula,
+    Not,
+    Or,
+    ProblemModel,
+    Quantified,
 )
-
-
-# ---------------------------------------------------------------- formulas (lifted)
-# Terms are plain strings; variables keep their leading "?".
-
-
-@dataclass(frozen=True)
-class Atom:
-    """A predicate applied to objects or variables (`?x`)."""
-
-    pred: str
-    args: tuple[str, ...]
-
-    def __str__(self) -> str:
-        return f"({' '.join((self.pred, *self.args))})"
-
-
-@dataclass(frozen=True)
-class Eq:
-    """`(= a b)` between objects or variables."""
-
-    left: str
-    right: str
-
-    def __str__(self) -> str:
-        return f"(= {self.left} {self.right})"
-
-
-@dataclass(frozen=True)
-class Not:
-    """Negation of a formula."""
-
-    arg: Formula
-
-    def __str__(self) -> str:
-        return f"(not {self.arg})"
-
-
-@dataclass(frozen=True)
-class And:
-    """Conjunction of formulas."""
-
-    args: tuple[Formula, ...]
-
-    def __str__(self) -> str:
-        return "(and " + " ".join(map(str, self.args)) + ")"
-
-
-@dataclass(frozen=True)
-class Or:
-    """Disjunction of formulas."""
-
-    args: tuple[Formula, ...]
-
-    def __str__(self) -> str:
-        return "(or " + " ".join(map(str, self.args)) + ")"
-
-
-@dataclass(frozen=True)
-class Quantified:
-    """`forall` (universal=True) or `exists` over typed variables."""
-
-    universal: bool
-    variables: tuple[tuple[str, str], ...]  # (?var, type)
-    body: Formula
-
-    def __str__(self) -> str:
-        vs = " ".join(f"{v} - {t}" for v, t in self.variables)
-        return f"({'forall' if self.universal else 'exists'} ({vs}) {self.body})"
-
-
-Formula = Atom | Eq | Not | And | Or | Quantified
-TRUE = And(())
-
-
-@dataclass(frozen=True)
-class Effect:
-    """One literal effect, flattened from nested `forall` / `when`:
-    for every binding of `variables`, if `condition` holds in the pre-state, add/delete `atom`."""
-
-    variables: tuple[tuple[str, str], ...]
-    condition: Formula
-    atom: Atom
-    is_add: bool
-
-
-@dataclass(frozen=True)
-class ActionSchema:
-    """A lifted action: typed parameters, precondition and effects as parsed."""
-
-    name: str
-    parameters: tuple[tuple[str, str], ...]
-    precondition: Formula
-    effects: tuple[Effect, ...]
-
-
-@dataclass
-class DomainModel:
-    """A parsed domain: types, constants, predicates and action schemas, with its source text and file."""
-
-    name: str
-    requirements: frozenset[str]
-    types: dict[str, str | None]  # type -> parent (None for the root)
-    predicates: dict[str, tuple[str, ...]]  # name -> argument types
-    constants: dict[str, str]  # object -> type
-    actions: dict[str, ActionSchema]
-    file: str | None = None
-    text: str = field(default="", repr=False)
-    # Ground actions depend only on the objects and static facts, so problems that share them
-    # (a generated data set, the paper's test set) share one grounding. Filled by `Task`.
-    grounding_cache: dict = field(default_factory=dict, repr=False, compare=False)
-
-
-@dataclass
-class ProblemModel:
-    """A parsed problem: typed objects, initial facts and goal formula, with its source text and file."""
-
-    name: str
-    domain_name: str
-    objects: dict[str, str]  # object -> type, in source order
-    init: frozenset[Atom]
-    goal: Formula
-    file: str | None = None
-    text: str = field(default="", repr=False)
-
+from .parsers import domain_cache_get, domain_cache_put, new_parser
+from .quick_problem import read_problem
 
 # ---------------------------------------------------------------- loading
 
@@ -278,8 +160,12 @@ def _root_type_untyped(text: str) -> str:
 
 
 def load_problem_text(text: str, domain: DomainModel, file: str | Path | None = None) -> ProblemModel:
-    """Parse problem text against `domain` (objects typed, facts checked against its predicates)."""
+    """Parse problem text against `domain` (objects typed, facts checked against its predicates): the common
+    shape by `quick_problem` (~10x faster), the rest, and every error, by the `pddl` library."""
     file = str(file) if file is not None else None
+    quick = read_problem(text, domain, file)
+    if quick is not None:
+        return quick
     return _convert_problem(_parse(ProblemParser, text, file), domain, text, file)
 
 

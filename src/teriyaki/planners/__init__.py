@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ..pddl import Task
-from .base import Deadline, NoPlan, PlannerTimeout, SearchResult
+from .base import Deadline, NoPlan, PlannerCancelled, PlannerTimeout, SearchResult, cancel_scope
 from .bfs import bfs
 from .gbfs import gbfs
 
@@ -35,4 +35,5 @@ def _fd_opt(task: Task, state: int | None = None, time_limit: float | None = Non
 PLANNERS: dict[str, Callable[..., SearchResult]] = {"bfs": bfs, "gbfs": gbfs, "ff": _ff, "fd": _fd,
                                                    "fd-opt": _fd_opt}
 
-__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerTimeout", "SearchResult", "bfs", "gbfs"]
+__all__ = ["PLANNERS", "Deadline", "NoPlan", "PlannerCancelled", "PlannerTimeout", "SearchResult", "bfs",
+           "cancel_scope", "gbfs"]

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
+import threading
 import time
+from collections.abc import Iterator
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 
 from ..pddl import GroundAction, TeriyakiError
@@ -10,6 +14,10 @@ from ..pddl import GroundAction, TeriyakiError
 
 class PlannerTimeout(TeriyakiError):
     """A planner ran past its time limit."""
+
+
+class PlannerCancelled(TeriyakiError):
+    """A planner stopped because its caller cancelled it (the cancel token of `cancel_scope` was set)."""
 
 
 class NoPlan(TeriyakiError):
@@ -28,15 +36,38 @@ class SearchResult:
     stats: dict = field(default_factory=dict)
 
 
-class Deadline:
-    """Wall-clock budget checked cheaply inside search loops."""
+# The cancel token of the code running now: set by a plan stream around each step, read by every search's
+# Deadline, so that a cancel reaches a search however deep it runs without a parameter on every planner.
+_CANCEL: ContextVar[threading.Event | None] = ContextVar("teriyaki_cancel", default=None)
 
-    __slots__ = ("at",)
+
+@contextlib.contextmanager
+def cancel_scope(token: threading.Event) -> Iterator[None]:
+    """Searches started inside this block stop (PlannerCancelled) at their next check once `token` is set."""
+    reset = _CANCEL.set(token)
+    try:
+        yield
+    finally:
+        _CANCEL.reset(reset)
+
+
+def current_token() -> threading.Event | None:
+    """The cancel token of the innermost `cancel_scope`, if any (for search loops that keep no Deadline)."""
+    return _CANCEL.get()
+
+
+class Deadline:
+    """Wall-clock budget and the caller's cancel token, checked cheaply inside search loops."""
+
+    __slots__ = ("at", "token")
 
     def __init__(self, seconds: float | None) -> None:
         self.at = time.perf_counter() + seconds if seconds else None
+        self.token = current_token()
 
     def check(self) -> None:
-        """Raise PlannerTimeout once the deadline has passed."""
+        """Raise PlannerCancelled once cancelled, PlannerTimeout once the deadline has passed."""
+        if self.token is not None and self.token.is_set():
+            raise PlannerCancelled("cancelled")
         if self.at is not None and time.perf_counter() > self.at:
             raise PlannerTimeout("time limit reached")

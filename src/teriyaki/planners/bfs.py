@@ -30,7 +30,9 @@ def bfs(task: Task, state: int | None = None, time_limit: float | None = None) -
     while layers[-1]:
         deadline.check()
         nxt: set[int] = set()
-        for s in layers[-1]:
+        for i, s in enumerate(layers[-1]):
+            if i & 255 == 255:  # a layer of a large task takes seconds: a cancel or the limit must not wait for it
+                deadline.check()
             nxt.update(succ(s))
         expanded += len(layers[-1])
         nxt -= seen

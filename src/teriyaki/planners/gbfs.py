@@ -36,7 +36,7 @@ def gbfs(task: Task, state: int | None = None, time_limit: float | None = None,
         if goal.holds(s):
             return SearchResult(_path(task, parent, s), expanded, len(parent), time.perf_counter() - t0)
         expanded += 1
-        if expanded & 1023 == 0:
+        if expanded & 127 == 0:
             deadline.check()
         for t in succ(s):
             if t not in parent:

@@ -55,7 +55,7 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
             if h < best_h:
                 best_h, bonus = h, bonus + boost
             expanded += 1
-            if expanded & 63 == 0:
+            if expanded & 15 == 0:
                 deadline.check()
             for a in applicable(s):
                 entry = (h, next(counter), s, a)

@@ -6,19 +6,22 @@ from __future__ import annotations
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 
+from .config import ServerOptions
 from .deps import HTTPFailure, ServerState
 from .registry import Registry
 from .routers import completions, live_page, planning
 
 
-def create_app(registry: Registry, api_key: str | None = None) -> FastAPI:
-    """The server for `registry`'s models; every route but /healthz and the page's files needs `api_key` if set."""
+def create_app(registry: Registry, options: ServerOptions | None = None) -> FastAPI:
+    """The server for `registry`'s models; every route but /healthz and the page's files needs one of the
+    options' API keys if it has any."""
     app = FastAPI(title="teriyaki", summary="A learned, streaming PDDL planner")
-    app.state.server = ServerState(registry, api_key)
+    app.state.server = ServerState(registry, options or ServerOptions())
 
     @app.exception_handler(HTTPFailure)
     async def _failure(_: Request, e: HTTPFailure) -> JSONResponse:
-        return JSONResponse({"error": {"message": e.message, "type": e.kind}}, status_code=e.status)
+        return JSONResponse({"error": {"message": e.message, "type": e.kind}}, status_code=e.status,
+                            headers=e.headers)
 
     for area in (planning, completions, live_page):
         app.include_router(area.router)

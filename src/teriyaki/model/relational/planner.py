@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...pddl import DomainModel, GroundAction, Task, TeriyakiError
+from ...planners.base import current_token
 from ..base import Planner, PlanStream, PlanSummary
 from .graph import TaskGraphs, collate
 
@@ -160,12 +161,13 @@ class RelationalPlanner(Planner):
         out: list[float] = []
         batch: list = []
         atoms = 0
+        token = current_token()
         for i, s in enumerate(states):
             g = graphs.encode(s)
             batch.append(g)
             atoms += sum(len(codes) for codes, _ in g.atoms.values())
             if len(batch) == chunk or atoms >= max_atoms or i == len(states) - 1:
-                if deadline is not None and time.perf_counter() > deadline:
+                if (deadline is not None and time.perf_counter() > deadline) or (token is not None and token.is_set()):
                     return None
                 b = collate(batch)
                 with _inference(self.net):
@@ -183,7 +185,10 @@ class RelationalPlanner(Planner):
         parent: dict[int, tuple[int, GroundAction] | None] = {start: None}
         counter = itertools.count()
         frontier = [(0.0, 0, next(counter), start)]
+        token = current_token()  # the stream's cancel token: a cancel stops the search at the next state
         while frontier and summary.expanded < self.search_expansions and time.perf_counter() < deadline:
+            if token is not None and token.is_set():
+                return None
             _, g, _, s = heapq.heappop(frontier)
             if task.is_goal(s):
                 plan = []

@@ -36,8 +36,11 @@ def _erf(x: np.ndarray) -> np.ndarray:
     return s * y
 
 
+_SQRT2 = np.float32(np.sqrt(2.0))  # a float32 scalar: a float64 one would run the whole GELU in float64 (2x)
+
+
 def _gelu(x: np.ndarray) -> np.ndarray:
-    return (0.5 * x * (1.0 + _erf(x / np.sqrt(2.0)))).astype(np.float32)
+    return (0.5 * x * (1.0 + _erf(x / _SQRT2))).astype(np.float32)
 
 
 class NumpyGPT:
@@ -80,6 +83,11 @@ class NumpyGPT:
             x = x + h @ w[p + "mlp.2.weight"].T + w[p + "mlp.2.bias"]
         last = _layer_norm(x[-1], w["ln_f.weight"], w["ln_f.bias"])
         return last @ w["wte.weight"].T, out_cache  # the head is tied to the token embedding
+
+    @staticmethod
+    def truncate(cache: NumpyCache, n: int) -> NumpyCache:
+        """The cache of the first `n` tokens (views: `step` copies when it extends them)."""
+        return [(k[:, :n], v[:, :n]) for k, v in cache]
 
 
 def load_numpy_checkpoint(path: str | Path) -> tuple[NumpyGPT, Tokenizer, dict]:

@@ -38,6 +38,23 @@ class SequenceStream(PlanStream):
 
     stop_on_revisit = True  # free state-fed decoding that returns to a state would go round in circles
 
+    _prefix: tuple[list[int], object] = ([], None)  # the last prompt pass: its tokens and key/value cache
+
+    def _prompt_pass(self, tokens: list[int]):
+        """The model's step over a new prompt, reusing the keys and values of the part it shares with the
+        previous step's prompt (the tag and goal always, the state up to its first changed atom) where the
+        model can cut its cache (the numpy model): attention is causal, so those positions are unchanged."""
+        model = self.planner.model
+        old, cache = self._prefix
+        n = 0
+        if cache is not None and hasattr(model, "truncate"):
+            limit = min(len(old), len(tokens)) - 1  # at least one token must run, for the logits
+            while n < limit and old[n] == tokens[n]:
+                n += 1
+        logits, cache = model.step(tokens[n:], model.truncate(cache, n) if n else None)
+        self._prefix = (tokens, cache)
+        return logits, cache
+
     def _step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
         """The next action (or None and why); the open-loop stream overrides this, not the loop."""
         return (self._masked_step if self.planner.mask else self._free_step)(enc, visited)
@@ -94,13 +111,13 @@ class SequenceStream(PlanStream):
             return None, "no-action"
         model = self.planner.model
         pending = enc.prompt(self.state)
-        cache = None
+        cache = None  # no model step yet: the first one is the prompt's (with the tokens forced after it)
         node = root
         while node.action is None:
             if len(node.children) == 1:
                 t = next(iter(node.children))
             else:
-                logits, cache = model.step(pending, cache)
+                logits, cache = model.step(pending, cache) if cache is not None else self._prompt_pass(pending)
                 pending = []
                 allowed = list(node.children)
                 t = allowed[int(np.argmax(logits[allowed]))]
@@ -111,7 +128,7 @@ class SequenceStream(PlanStream):
     # -------------------------------------------------------------- one action, free
     def _free_step(self, enc: StepEncoder, visited: set[int]) -> tuple[GroundAction | None, str]:
         p, task, tok = self.planner, self.task, self.planner.tok
-        logits, cache = p.model.step(enc.prompt(self.state))
+        logits, cache = self._prompt_pass(enc.prompt(self.state))
         out: list[int] = []
         while True:
             t = int(np.argmax(logits))

@@ -41,14 +41,14 @@ async def completions(request: Request):
         model = None if req.model.startswith(MODEL_PREFIX) else req.model
         return state.registry.planner(key, domain, model, req.mask, req.fallback).plan(task)
 
-    stream = await prepared(prepare)
+    stream = await prepared(state, prepare)
     cid, created = f"cmpl-{uuid.uuid4().hex[:24]}", int(time.time())
 
     def chunk(text: str, finish: str | None) -> dict:
         return {"id": cid, "object": "text_completion", "created": created, "model": req.model,
                 "choices": [{"text": text, "index": 0, "logprobs": None, "finish_reason": finish}]}
 
-    pieces = completion_pieces(actions(stream, state.limits.seconds, state.counters), stops, req.max_tokens)
+    pieces = completion_pieces(actions(stream, state.limits.seconds, state), stops, req.max_tokens)
     if not req.stream:
         text, ends = "", []
         async for piece, finish in pieces:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import AsyncIterator
 
 from fastapi import APIRouter, Depends, Request
@@ -22,7 +23,8 @@ guarded = APIRouter(dependencies=[Depends(g) for g in GUARDS])
 @router.get("/healthz", dependencies=[Depends(within_limits)])
 async def healthz(request: Request) -> dict:
     """Liveness and the server's counters (no API key needed)."""
-    return {"status": "ok", **server(request).counters}
+    state = server(request)
+    return {"status": "ok", "pid": os.getpid(), "queued_steps": state.scheduler.queued(), **state.counters}
 
 
 @guarded.get("/v1/models")
@@ -44,14 +46,14 @@ async def plan(request: Request):
         planner = state.registry.planner(key, domain, req.model, req.mask, req.fallback, req.max_steps)
         return planner.plan(task)
 
-    stream = await prepared(prepare)
+    stream = await prepared(state, prepare)
     if not req.stream:
-        steps = [ipc_line(i, a) async for i, a in numbered(actions(stream, seconds, state.counters))]
+        steps = [ipc_line(i, a) async for i, a in numbered(actions(stream, seconds, state))]
         return {"plan": steps, "summary": stream.summary.to_dict()}
     as_sse = req.format == "sse" or (req.format is None and "text/event-stream" in request.headers.get("accept", ""))
 
     async def events() -> AsyncIterator[str]:
-        async for i, a in numbered(actions(stream, seconds, state.counters)):
+        async for i, a in numbered(actions(stream, seconds, state)):
             record = {"type": "action", "index": i, "action": str(a), "line": ipc_line(i, a),
                       "t": stream.summary.first_action_s if i == 0 else None}
             yield sse("action", record) if as_sse else json.dumps(record) + "\n"
@@ -59,7 +61,8 @@ async def plan(request: Request):
         yield sse("summary", summary) if as_sse else json.dumps(summary) + "\n"
 
     return StreamingResponse(events(), media_type="text/event-stream" if as_sse else "application/x-ndjson",
-                             headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no"})
+                             headers={"Cache-Control": "no-store", "X-Accel-Buffering": "no",
+                                      "X-Teriyaki-Worker": str(os.getpid())})
 
 
 @guarded.post("/v1/validate")
@@ -73,7 +76,7 @@ async def validate_plan(request: Request) -> dict:
         task = build_task(domain, req.problem, req.state, req.goal, state.limits.objects)
         return validate(task, parse_plan(req.plan, "plan")).to_dict()
 
-    return await prepared(check)
+    return await prepared(state, check)
 
 
 router.include_router(guarded)

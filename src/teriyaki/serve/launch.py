@@ -1,0 +1,75 @@
+"""Starting the server: one process or `workers` uvicorn processes on one port.
+
+Each worker is a whole server (its own models, ground-task cache, planning threads and counters) built by
+`app_from_environment` from the settings the parent leaves in the environment: uvicorn starts workers as
+fresh interpreters that import the app by name, so the settings cannot be passed as objects. Workers share
+nothing mutable; the kernel hands each new connection to one of them, and uvicorn's supervisor starts a
+new worker when one dies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import ipaddress
+import json
+import os
+import sys
+from pathlib import Path
+
+from ..pddl import TeriyakiError
+from .config import Limits, ServerOptions
+
+CONFIG_ENV = "TERIYAKI_SERVE_CONFIG"
+
+
+def is_loopback(host: str) -> bool:
+    """Whether `host` is reachable from this machine only."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:  # a host name: it may resolve to anything
+        return False
+
+
+def check_exposure(host: str, options: ServerOptions, insecure: bool) -> None:
+    """Refuse to serve beyond this machine without an API key, unless the user said --insecure."""
+    if not is_loopback(host) and not options.api_keys and not insecure:
+        raise TeriyakiError(f"--host {host}: listening beyond this machine needs an API key (--api-key KEY or "
+                            "TERIYAKI_API_KEY), or --insecure to serve anyone who can reach the port")
+
+
+def serve(models: dict[str, Path], limits: Limits, options: ServerOptions, host: str, port: int,
+          workers: int = 1, preload: bool = True, log_level: str = "warning") -> None:
+    """Run the server until it is stopped (SIGINT / SIGTERM)."""
+    import uvicorn  # noqa: PLC0415 (the serve extra)
+
+    if workers < 1:
+        raise TeriyakiError(f"--workers {workers}: at least 1")
+    per_worker = options
+    if options.rate is not None:  # each worker keeps its own buckets: share the rate between them
+        per_worker = dataclasses.replace(options, rate=options.rate / workers)
+    os.environ[CONFIG_ENV] = json.dumps({
+        "models": {k: str(v) for k, v in models.items()}, "limits": dataclasses.asdict(limits),
+        "options": dataclasses.asdict(per_worker), "preload": preload})
+    print(f"teriyaki serve: http://{host}:{port} ({workers} worker{'s' if workers > 1 else ''}"
+          f"{', API key required' if options.api_keys else ''})", file=sys.stderr, flush=True)
+    uvicorn.run("teriyaki.serve.launch:app_from_environment", factory=True, host=host, port=port,
+                workers=workers if workers > 1 else None, log_level=log_level, timeout_graceful_shutdown=5)
+
+
+def app_from_environment():
+    """One worker's app, from the settings `serve` left in the environment (imported by uvicorn)."""
+    from .app import create_app  # noqa: PLC0415
+    from .registry import Registry  # noqa: PLC0415
+
+    try:
+        cfg = json.loads(os.environ[CONFIG_ENV])
+    except (KeyError, json.JSONDecodeError):
+        raise TeriyakiError(f"{CONFIG_ENV}: not set by `teriyaki serve` (start the server with that command)") from None
+    registry = Registry(models={k: Path(v) for k, v in cfg["models"].items()}, limits=Limits(**cfg["limits"]))
+    if cfg["preload"]:
+        registry.preload()
+    options = cfg["options"]
+    options["api_keys"] = tuple(options["api_keys"])
+    return create_app(registry, ServerOptions(**options))
