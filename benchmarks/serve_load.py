@@ -52,8 +52,10 @@ class Server:
         with socket.socket() as s:
             s.bind((HOST, 0))
             self.port = s.getsockname()[1]
+        log = os.environ.get("SERVE_LOG")  # the server's own errors, for a figure that needs explaining
         self.proc = subprocess.Popen([sys.executable, "-m", "teriyaki.cli", "serve", "--port", str(self.port),
-                                      *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                      *extra], stdout=subprocess.DEVNULL,
+                                     stderr=open(log, "w") if log else subprocess.DEVNULL)
         deadline = time.time() + 180
         while not asyncio.run(self.health()):
             if self.proc.poll() is not None or time.time() > deadline:
@@ -153,20 +155,22 @@ def long_blocksworld(n: int) -> str:
     return problem_pddl([blocks], [list(reversed(blocks))])
 
 
-CANCEL_CASES = {  # what the server is doing when the client goes: the request that puts it there
-    "model decoding (40 blocks, relational policy)": {"domain": "blocksworld", "problem": long_blocksworld(40)},
-    "fallback search (bfs, 9 blocks after 1 model action)": {
-        "domain": "blocksworld", "problem": long_blocksworld(9), "max_steps": 1, "fallback": "bfs"},
-    "value search (40 blocks after 1 policy action)": {
-        "domain": "blocksworld", "problem": long_blocksworld(40), "max_steps": 1, "fallback": None},
+CANCEL_CASES = {  # what the server is doing when the client goes: (the request that puts it there, when to go)
+    "model decoding (relational policy, 40 blocks: 80 actions in ~0.8 s)": (
+        {"domain": "blocksworld", "problem": long_blocksworld(40)}, 0.3),
+    "fallback search (bfs from 30 blocks, after 1 policy action)": (
+        {"domain": "blocksworld", "problem": long_blocksworld(30), "max_steps": 1, "search": False,
+         "fallback": "bfs"}, 0.6),
+    "value search (80 blocks, after 1 policy action; ~18 s uncancelled)": (
+        {"domain": "blocksworld", "problem": long_blocksworld(80), "max_steps": 1, "fallback": None}, 0.6),
 }
 
 
-async def _disconnect_then_watch(server: Server, body: dict) -> dict:
+async def _disconnect_then_watch(server: Server, body: dict, wait_s: float) -> dict:
     before = await server.health()
     t0 = time.perf_counter()
     task = asyncio.ensure_future(request(HOST, server.port, "POST", "/v1/plan", json.dumps(body).encode()))
-    await asyncio.sleep(0.6)  # past the first action, inside the search
+    await asyncio.sleep(wait_s)  # past the first action: in the phase the case is for
     task.cancel()  # the client goes away: its connection is closed
     gone = time.perf_counter()
     while True:
@@ -183,15 +187,15 @@ def cancel(args: argparse.Namespace) -> dict:
     server = Server()
     out = {}
     try:
-        for name, body in CANCEL_CASES.items():
-            rows = [asyncio.run(_disconnect_then_watch(server, body)) for _ in range(args.repeats)]
+        for name, (body, wait_s) in CANCEL_CASES.items():
+            rows = [asyncio.run(_disconnect_then_watch(server, body, wait_s)) for _ in range(args.repeats)]
             server_ms = [r["server_ms"] for r in rows if r["server_ms"] is not None]
-            seen = [r["seen_by_client_ms"] for r in rows if r["seen_by_client_ms"] is not None]
+            seen = [round(r["seen_by_client_ms"], 1) for r in rows if r["seen_by_client_ms"] is not None]
             out[name] = {"runs": rows, "server_ms_max": max(server_ms) if server_ms else None,
                          "seen_ms_max": max(seen) if seen else None, "stopped": len(server_ms)}
-            print(f"{name:<55} stopped {len(server_ms)}/{len(rows)}; cancel -> work stopped (server) max "
+            print(f"{name:<70} stopped {len(server_ms)}/{len(rows)}; cancel -> work stopped (server) max "
                   f"{out[name]['server_ms_max']} ms; disconnect -> /healthz shows it max "
-                  f"{out[name]['seen_ms_max']:.0f} ms")
+                  f"{out[name]['seen_ms_max']} ms")
     finally:
         server.stop()
     print("target: <= 100 ms from disconnect to the plan's work stopping, in the model, the fallback and the "

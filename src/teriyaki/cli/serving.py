@@ -10,9 +10,9 @@ from ..pddl.errors import TeriyakiError
 from ..serve.config import Limits, ServerOptions
 from .options import default_of, given
 
-LIMIT_OPTIONS = ("max_request_bytes", "max_objects", "max_steps", "time_limit")
+LIMIT_OPTIONS = ("max_request_bytes", "max_objects", "max_steps", "time_limit", "body_timeout")
 LIMIT_RENAME = {"max_request_bytes": "request_bytes", "max_objects": "objects", "max_steps": "plan_steps",
-                "time_limit": "seconds"}
+                "time_limit": "seconds", "body_timeout": "body_seconds"}
 
 
 def add_serve(sub: argparse._SubParsersAction) -> None:
@@ -37,8 +37,9 @@ def add_serve(sub: argparse._SubParsersAction) -> None:
     sv.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
     g = sv.add_argument_group("limits per request")
     for dest, what in (("max_request_bytes", "request body bytes"), ("max_objects", "objects per problem"),
-                       ("max_steps", "the largest max_steps a request may ask for"), ("time_limit", "seconds")):
-        kind = float if dest == "time_limit" else int
+                       ("max_steps", "the largest max_steps a request may ask for"), ("time_limit", "seconds"),
+                       ("body_timeout", "seconds a client may take to send its body (then 408)")):
+        kind = float if dest in ("time_limit", "body_timeout") else int
         g.add_argument("--" + dest.replace("_", "-"), type=kind,
                        help=f"{what} (default {default_of(Limits, LIMIT_RENAME[dest])})")
     sv.set_defaults(func=run_serve)

@@ -8,9 +8,11 @@ rejected here, with the file and line of the offending token.
 from __future__ import annotations
 
 import re
+import threading
 from pathlib import Path
 
 from lark import UnexpectedInput
+from lark.exceptions import LarkError
 from pddl.core import Domain as _LibDomain
 from pddl.core import Problem as _LibProblem
 from pddl.exceptions import PDDLError as _LibPDDLError
@@ -126,15 +128,18 @@ def _strip_comments(text: str) -> str:
     return re.sub(r";[^\n]*", "", text)
 
 
-_parsers: dict[type, DomainParser | ProblemParser] = {}  # building a lark parser costs ~0.1 s: keep one
+# Building a lark parser costs ~0.1 s (~0.01 s from the disk cache): keep one per kind, per thread, because
+# the library's transformer keeps the parse's names on itself (two threads on one parser mix their problems).
+_local = threading.local()
 
 
 def _parse(kind: type, text: str, file: str | None):
-    parser = _parsers.get(kind) or _parsers.setdefault(kind, new_parser(kind))
+    parsers = _local.__dict__.setdefault("parsers", {})
+    parser = parsers.get(kind) or parsers.setdefault(kind, new_parser(kind))
     try:
         return parser(text)
-    except (UnexpectedInput, _LibPDDLError, ValueError, KeyError, TypeError, AssertionError) as e:
-        del _parsers[kind]  # the library's parser object is unusable after an error
+    except (LarkError, _LibPDDLError, ValueError, KeyError, IndexError, TypeError, AssertionError) as e:
+        del parsers[kind]  # the library's parser object is unusable after an error
         raise _syntax_error(e, text, file) from None
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from .config import ServerOptions
 from .deps import HTTPFailure, ServerState
@@ -22,6 +23,11 @@ def create_app(registry: Registry, options: ServerOptions | None = None) -> Fast
     async def _failure(_: Request, e: HTTPFailure) -> JSONResponse:
         return JSONResponse({"error": {"message": e.message, "type": e.kind}}, status_code=e.status,
                             headers=e.headers)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _routing(request: Request, e: StarletteHTTPException) -> JSONResponse:  # unknown path, wrong method
+        return JSONResponse({"error": {"message": f"{request.method} {request.url.path}: {e.detail}",
+                                       "type": "invalid_request_error"}}, status_code=e.status_code, headers=e.headers)
 
     for area in (planning, completions, live_page):
         app.include_router(area.router)

@@ -13,6 +13,7 @@ class Limits:
     objects: int = 2_000
     plan_steps: int = 1_000
     seconds: float = 60.0  # per request: decoding stops after this, the summary says "time-limit"
+    body_seconds: float = 10.0  # a client slower than this to send its body gets a 408 (slow clients hold nothing)
 
 
 @dataclass

@@ -3,6 +3,7 @@ API key and the request's size before a route reads the body."""
 
 from __future__ import annotations
 
+import asyncio
 import json
 import secrets
 import time
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 
 from fastapi import Request, WebSocket
 from pydantic import BaseModel, ValidationError
+from starlette.requests import ClientDisconnect
 
 from ..pddl import TeriyakiError
 from .config import Limits, ServerOptions
@@ -123,16 +125,26 @@ def websocket_key_ok(ws: WebSocket) -> bool:
 
 async def read_body(request: Request, kind: type[BaseModel]) -> BaseModel:
     """The JSON body as `kind`, read in chunks so that a body without a length is still cut at the limit."""
-    limit = server(request).limits.request_bytes
+    limits = server(request).limits
     data = bytearray()
-    async for chunk in request.stream():
-        data += chunk
-        if len(data) > limit:
-            raise HTTPFailure(413, f"request body over {limit} bytes")
+    try:
+        async with asyncio.timeout(limits.body_seconds):
+            async for chunk in request.stream():
+                data += chunk
+                if len(data) > limits.request_bytes:
+                    raise HTTPFailure(413, f"request body over {limits.request_bytes} bytes")
+    except TimeoutError:
+        raise HTTPFailure(408, f"request body not received within {limits.body_seconds:g} s") from None
+    except ClientDisconnect:
+        raise HTTPFailure(400, "the client closed the connection before sending its whole body") from None
     try:
         return kind.model_validate(json.loads(data or b"null"))
     except json.JSONDecodeError as e:
         raise HTTPFailure(400, f"request body, line {e.lineno}: not JSON ({e.msg})") from None
+    except RecursionError:
+        raise HTTPFailure(400, "request body: JSON nested too deeply") from None
+    except UnicodeDecodeError as e:
+        raise HTTPFailure(400, f"request body, byte {e.start}: not UTF-8 text") from None
     except ValidationError as e:
         err = e.errors()[0]
         where = ".".join(str(x) for x in err["loc"]) or "request body"
@@ -146,3 +158,5 @@ async def prepared(state: ServerState, fn, *args):
         return await state.scheduler.run(0, fn, *args)
     except TeriyakiError as e:
         raise HTTPFailure(400, str(e)) from None
+    except RecursionError:  # the library's parser on PDDL nested thousands deep
+        raise HTTPFailure(400, "PDDL nested too deeply") from None

@@ -46,7 +46,7 @@ class Registry:
             return key, self._domains[key]
 
     def planner(self, domain_key: str, domain: DomainModel, model: str | None, mask: bool = True,
-                fallback: str | None = "auto", max_steps: int | None = None):
+                fallback: str | None = "auto", max_steps: int | None = None, search: bool = True):
         """The loaded planner for a request (loaded at first use, then shared), checked against the limits."""
         if fallback is not None and fallback not in FALLBACKS:
             raise TeriyakiError(f"fallback {fallback!r}: one of {', '.join(FALLBACKS)} or null")
@@ -57,11 +57,12 @@ class Registry:
             if model not in self.models:
                 raise TeriyakiError(f"model {model!r}: not loaded here (GET /v1/models lists them)")
             path = self.models[model]
-        key = (domain_key, str(path), mask, fallback, max_steps)
+        key = (domain_key, str(path), mask, fallback, max_steps, search)
         with self._lock:
             if key not in self._planners:
                 spec = domain_key if domain_key in BUILTIN_DOMAINS else "user-domain"
-                planner = load_planner(spec, domain, path, fallback=fallback, mask=mask, max_steps=max_steps)
+                planner = load_planner(spec, domain, path, fallback=fallback, mask=mask, max_steps=max_steps,
+                                       search=search)
                 _set_fallback_limit(planner, self.limits.seconds)
                 self._planners[key] = planner
             return self._planners[key]

@@ -19,6 +19,7 @@ class PlanRequest(BaseModel):
     mask: bool = True
     fallback: str | None = "auto"
     max_steps: int | None = None
+    search: bool = True  # the relational model's value search after its policy stops (no effect on the others)
     stream: bool = True
     format: Literal["ndjson", "sse"] | None = None  # default: SSE if the client accepts text/event-stream
     time_limit: float | None = None

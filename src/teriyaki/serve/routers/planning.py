@@ -43,7 +43,8 @@ async def plan(request: Request):
     def prepare():
         key, domain = state.registry.domain(req.domain)
         task = build_task(domain, req.problem, req.state, req.goal, state.limits.objects)
-        planner = state.registry.planner(key, domain, req.model, req.mask, req.fallback, req.max_steps)
+        planner = state.registry.planner(key, domain, req.model, req.mask, req.fallback, req.max_steps,
+                                         req.search)
         return planner.plan(task)
 
     stream = await prepared(state, prepare)
