@@ -36,15 +36,16 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def start_server(*extra: str) -> tuple[subprocess.Popen, str]:
-    """`teriyaki serve` on a free localhost port, once /healthz answers (needs the serve extra)."""
+def start_server(*extra: str, wait_s: float = 120) -> tuple[subprocess.Popen, str]:
+    """`teriyaki serve` on a free localhost port, once /healthz answers (needs the serve extra); in a session
+    of its own, so that everything it starts (workers, a Ray instance) can be stopped with it."""
     import httpx
 
     port = free_port()
     proc = subprocess.Popen([sys.executable, "-m", "teriyaki.cli", "serve", "--port", str(port), *extra],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     url = f"http://127.0.0.1:{port}"
-    deadline = time.time() + 120
+    deadline = time.time() + wait_s
     while True:
         try:
             if httpx.get(url + "/healthz", timeout=2).status_code == 200:

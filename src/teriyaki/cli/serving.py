@@ -33,6 +33,11 @@ def add_serve(sub: argparse._SubParsersAction) -> None:
                     "address without keys), shared by the workers; over it: 429 (default: unlimited)")
     sv.add_argument("--rate-burst", type=int, metavar="B", help=f"requests a key may make at once before the rate "
                     f"applies (default {default_of(ServerOptions, 'burst')})")
+    sv.add_argument("--ray", action="store_true", help="serve as a Ray Serve deployment (replicas across a Ray "
+                    "cluster, scaled by load; needs ray[serve])")
+    sv.add_argument("--ray-address", metavar="HOST:PORT", help="the Ray cluster to join (default: start a local one)")
+    sv.add_argument("--replicas", default="1:2", metavar="MIN:MAX", help="with --ray: replicas, autoscaled between "
+                    "MIN and MAX (default 1:2)")
     sv.add_argument("--no-preload", action="store_true", help="load models at their first request")
     sv.add_argument("--log-level", default="warning", choices=["critical", "error", "warning", "info", "debug"])
     g = sv.add_argument_group("limits per request")
@@ -67,7 +72,16 @@ def run_serve(args: argparse.Namespace) -> int:
         raise TeriyakiError("--threads and --rate-burst: at least 1")
     launch.check_exposure(args.host, options, args.insecure)
     limits = Limits(**given(args, Limits, LIMIT_OPTIONS, LIMIT_RENAME))
-    launch.serve(models, limits, options, args.host, args.port, args.workers, not args.no_preload, args.log_level)
+    if args.ray:
+        from ..serve import ray_serve  # noqa: PLC0415 (the ray extra)
+
+        ray_serve.serve_on_ray(models, limits, options, args.host, args.port, args.ray_address,
+                               ray_serve.replicas_arg(args.replicas), not args.no_preload)
+    elif args.ray_address:
+        raise TeriyakiError("--ray-address needs --ray")
+    else:
+        launch.serve(models, limits, options, args.host, args.port, args.workers, not args.no_preload,
+                     args.log_level)
     return 0
 
 

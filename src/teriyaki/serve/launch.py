@@ -49,13 +49,17 @@ def serve(models: dict[str, Path], limits: Limits, options: ServerOptions, host:
     per_worker = options
     if options.rate is not None:  # each worker keeps its own buckets: share the rate between them
         per_worker = dataclasses.replace(options, rate=options.rate / workers)
-    os.environ[CONFIG_ENV] = json.dumps({
-        "models": {k: str(v) for k, v in models.items()}, "limits": dataclasses.asdict(limits),
-        "options": dataclasses.asdict(per_worker), "preload": preload})
+    os.environ[CONFIG_ENV] = settings_json(models, limits, per_worker, preload)
     print(f"teriyaki serve: http://{host}:{port} ({workers} worker{'s' if workers > 1 else ''}"
           f"{', API key required' if options.api_keys else ''})", file=sys.stderr, flush=True)
     uvicorn.run("teriyaki.serve.launch:app_from_environment", factory=True, host=host, port=port,
                 workers=workers if workers > 1 else None, log_level=log_level, timeout_graceful_shutdown=5)
+
+
+def settings_json(models: dict[str, Path], limits: Limits, options: ServerOptions, preload: bool) -> str:
+    """What `app_from_environment` reads: the settings of one worker (or Ray replica) as JSON."""
+    return json.dumps({"models": {k: str(v) for k, v in models.items()}, "limits": dataclasses.asdict(limits),
+                       "options": dataclasses.asdict(options), "preload": preload})
 
 
 def app_from_environment():
