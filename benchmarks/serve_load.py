@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import collections
 import json
 import os
 import random
@@ -301,7 +302,8 @@ async def kill_run(server: Server, streams: int) -> dict:
 
     tasks = [asyncio.ensure_future(slow(i)) for i in range(streams)]
     await asyncio.wait_for(started.wait(), 60)
-    victim = int(seen_workers[0])
+    counts = collections.Counter(seen_workers.values())
+    victim = int(min(counts, key=counts.get))  # the worker with fewer streams: others must survive it
     os.kill(victim, signal.SIGKILL)
     await asyncio.gather(*tasks)
     on_victim = [i for i in range(streams) if int(seen_workers[i]) == victim]
@@ -311,13 +313,27 @@ async def kill_run(server: Server, streams: int) -> dict:
     others_lost = [i for i in range(streams) if i not in on_victim and i not in valid]
     # the next request: a new connection after the kill (uvicorn's supervisor starts a new worker)
     nexts = [await request(HOST, server.port, "POST", "/v1/plan", plan_body(PROBLEMS[i])) for i in range(6)]
+    t_kill = time.perf_counter()
+    while len([p for p in server.pids()[1:] if p != victim and _is_worker(p)]) < 2 and \
+            time.perf_counter() - t_kill < 60:  # uvicorn's supervisor replaces it
+        await asyncio.sleep(0.2)
+    replaced = [p for p in server.pids()[1:] if p != victim and _is_worker(p)]
     return {"streams": streams, "victim_pid": victim, "streams_on_victim": len(on_victim),
             "victim_streams_complete": len([i for i in on_victim if i in complete]),
             "others": streams - len(on_victim), "others_valid": len([i for i in valid if i not in on_victim]),
             "others_lost": len(others_lost), "duplicated": len(duplicated),
             "next_requests_ok": sum(plan_ok(r, PROBLEMS[i]) for i, r in enumerate(nexts)),
+            "workers_after": len(replaced),
             "victim_client_saw": [replies[i].error or "stream ended without its summary line" for i in on_victim
                                   if i not in complete][:2]}
+
+
+def _is_worker(pid: int) -> bool:
+    """A uvicorn worker, not multiprocessing's resource tracker (also a child of the server)."""
+    try:
+        return b"resource_tracker" not in Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return False
 
 
 def _dechunk(data: bytes) -> bytes:
@@ -345,7 +361,7 @@ def kill(args: argparse.Namespace) -> dict:
     print(f"SIGKILL of worker {out['victim_pid']} with {out['streams_on_victim']} of {out['streams']} streams on it: "
           f"the other {out['others']} streams: {out['others_valid']} complete and valid, {out['others_lost']} lost, "
           f"{out['duplicated']} duplicated; its clients saw: {out['victim_client_saw']}; next 6 requests ok: "
-          f"{out['next_requests_ok']}")
+          f"{out['next_requests_ok']}; workers running after it: {out['workers_after']}")
     print("target: 0 lost or duplicated responses other than the killed worker's streams; the next request succeeds")
     return out
 
