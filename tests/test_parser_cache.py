@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from conftest import REFERENCE
 
-from teriyaki.pddl import syntax
+from teriyaki.pddl import library_syntax
 from teriyaki.pddl.parsers import new_parser
 
 IPC = REFERENCE.parent / "ipc2023-learning"
@@ -57,7 +57,7 @@ def test_cache_off(monkeypatch: pytest.MonkeyPatch) -> None:
 
     monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
     assert type(new_parser(ProblemParser)) is ProblemParser
-    assert syntax.new_parser is new_parser  # the one the loaders use
+    assert library_syntax.new_parser is new_parser  # the one the loaders use
 
 
 def test_domain_cache_round_trip_and_corruption(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -10,14 +10,14 @@ from conftest import PROBLEMS
 
 from teriyaki.domains import resolve_domain
 from teriyaki.pddl import PDDLError, Task, load_domain, load_problem_text
+from teriyaki.pddl.library_syntax import parse_problem
 from teriyaki.pddl.quick_problem import read_problem
-from teriyaki.pddl.syntax import ProblemParser, _convert_problem, _parse
 
 IPC = Path(__file__).resolve().parents[2] / "shared" / "ipc2023-learning"
 
 
 def by_library(text: str, domain):
-    return _convert_problem(_parse(ProblemParser, text, None), domain, text, None)
+    return parse_problem(text, domain, None)
 
 
 def same(a, b) -> bool:

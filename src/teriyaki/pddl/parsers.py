@@ -19,9 +19,6 @@ import pickle
 import tempfile
 from pathlib import Path
 
-from lark import Lark, Transformer
-from lark import __version__ as lark_version
-
 
 def cache_dir() -> Path | None:
     """Where parsed domains are cached between processes (TERIYAKI_CACHE_DIR; `off`: nowhere), created if missing; None
@@ -43,6 +40,8 @@ def new_parser(kind: type):
     if folder is None:
         return kind()
     try:
+        from lark import Lark, Transformer  # noqa: PLC0415 (only when a parser is built: a cold start may need none)
+        from lark import __version__ as lark_version  # noqa: PLC0415
         from pddl.parser.base import GRAMMAR_FILE, PARSERS_DIRECTORY  # noqa: PLC0415
 
         parser = kind.__new__(kind)
@@ -57,8 +56,8 @@ def new_parser(kind: type):
 
 
 # The converter's and the model's sources are part of the cache key (a changed converter or model class must
-# not read old pickles); named by path so that this module, which syntax.py imports, does not import it back.
-CONVERTER_SOURCES = (Path(__file__).with_name("syntax.py"), Path(__file__).with_name("lifted.py"))
+# not read old pickles); named by path so that this module, which they import, does not import them back.
+CONVERTER_SOURCES = tuple(Path(__file__).with_name(name) for name in ("library_syntax.py", "lifted.py"))
 
 
 def _domain_cache_file(text: str) -> Path | None:

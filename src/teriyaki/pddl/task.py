@@ -14,10 +14,12 @@ import contextlib
 import copy
 import dataclasses
 import gc
+import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import NewType
 
+from . import ground_cache
 from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
 from .init_only import init_only_atoms, init_only_predicates
@@ -46,7 +48,7 @@ class Task:
             if len(domain.grounding_cache) >= 16:
                 domain.grounding_cache.clear()
             with _gc_paused():  # grounding allocates ~10^5 objects, none of them cyclic garbage: the
-                shared = domain.grounding_cache[key] = _GroundActions(self)  # collector's passes cost 1/3
+                shared = domain.grounding_cache[key] = _GroundActions(self, key)  # collector's passes cost 1/3
         self.actions: list[GroundAction] = shared.actions
         self.action_index = shared.action_index
         self._generator = shared.generator
@@ -227,17 +229,24 @@ def _objects_of_type(objects: dict[str, str], types: dict[str, str | None]) -> d
 class _GroundActions:
     """The ground actions of a domain over given objects and static facts, with their atom table."""
 
-    def __init__(self, task: Task) -> None:
-        self.atoms: list[tuple[str, ...]] = []
-        self.atom_index: dict[tuple[str, ...], int] = {}
+    def __init__(self, task: Task, key: tuple) -> None:
         self.static_index = StaticIndex(task.static_facts)
-        join = StaticIndex(task.static_facts | task.init_only_facts) if task.init_only_facts else None
-        self.grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
-                                 task.init_only, join)
-        self.actions: list[GroundAction] = []
-        grounder = ActionGrounder(self.grounder, self.atom_id)
-        for schema in task.domain.actions.values():
-            grounder.ground(schema, self.actions)
+        stem = ground_cache.cache_key(task.domain.text, key) if task.domain.text else None
+        stored = ground_cache.load(stem) if stem else None
+        if stored is not None:  # grounded by an earlier process
+            self.atoms, self.actions = stored
+            self.atom_index: dict[tuple[str, ...], int] = {a: i for i, a in enumerate(self.atoms)}
+        else:
+            t0 = time.perf_counter()
+            self.atoms, self.atom_index, self.actions = [], {}, []
+            join = StaticIndex(task.static_facts | task.init_only_facts) if task.init_only_facts else None
+            grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
+                                task.init_only, join)
+            actions = ActionGrounder(grounder, self.atom_id)
+            for schema in task.domain.actions.values():
+                actions.ground(schema, self.actions)
+            if stem:
+                ground_cache.save(stem, self.atoms, self.actions, time.perf_counter() - t0)
         self.action_index = {(a.name, a.args): a for a in self.actions}
         self.generator = SuccessorGenerator(self.actions, len(self.atoms))
         self.successor_cache: dict[int, tuple[int, ...]] = {}
