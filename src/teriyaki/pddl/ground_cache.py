@@ -40,7 +40,7 @@ def cache_key(domain_text: str, key: tuple) -> str:
     return hashlib.sha256(_code_hash + domain_text.encode() + b"\x00" + text).hexdigest()[:32]
 
 
-def load(stem: str) -> tuple[list[tuple[str, ...]], list[GroundAction]] | None:
+def load_grounding(stem: str) -> tuple[list[tuple[str, ...]], list[GroundAction]] | None:
     """(atom table, ground actions) stored under `stem`, or None (absent, unreadable, another format)."""
     folder = cache_dir()
     path = folder / f"ground-{stem}.marshal" if folder else None
@@ -62,7 +62,7 @@ def load(stem: str) -> tuple[list[tuple[str, ...]], list[GroundAction]] | None:
         return None
 
 
-def save(stem: str, atoms: list[tuple[str, ...]], actions: list[GroundAction], seconds: float) -> None:
+def save_grounding(stem: str, atoms: list[tuple[str, ...]], actions: list[GroundAction], seconds: float) -> None:
     """Store a grounding that took `seconds` (if worth it); written to a temporary file, then renamed."""
     folder = cache_dir()
     if folder is None or seconds < MIN_SECONDS or len(actions) > MAX_ACTIONS:

@@ -19,8 +19,8 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import NewType
 
-from . import ground_cache
 from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
+from .ground_cache import cache_key, load_grounding, save_grounding
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
 from .init_only import init_only_atoms, init_only_predicates
 from .syntax import And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, load_domain, load_problem
@@ -231,8 +231,8 @@ class _GroundActions:
 
     def __init__(self, task: Task, key: tuple) -> None:
         self.static_index = StaticIndex(task.static_facts)
-        stem = ground_cache.cache_key(task.domain.text, key) if task.domain.text else None
-        stored = ground_cache.load(stem) if stem else None
+        stem = cache_key(task.domain.text, key) if task.domain.text else None
+        stored = load_grounding(stem) if stem else None
         if stored is not None:  # grounded by an earlier process
             self.atoms, self.actions = stored
             self.atom_index: dict[tuple[str, ...], int] = {a: i for i, a in enumerate(self.atoms)}
@@ -246,7 +246,7 @@ class _GroundActions:
             for schema in task.domain.actions.values():
                 actions.ground(schema, self.actions)
             if stem:
-                ground_cache.save(stem, self.atoms, self.actions, time.perf_counter() - t0)
+                save_grounding(stem, self.atoms, self.actions, time.perf_counter() - t0)
         self.action_index = {(a.name, a.args): a for a in self.actions}
         self.generator = SuccessorGenerator(self.actions, len(self.atoms))
         self.successor_cache: dict[int, tuple[int, ...]] = {}
