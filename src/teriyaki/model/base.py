@@ -98,6 +98,8 @@ class PlanStream:
         try:
             with cancel_scope(self._token):
                 return next(self._iter)
+        except PlannerCancelled:  # raised inside a step (a network's pass) once cancelled: the stream ends
+            raise StopIteration from None
         finally:
             self._busy = False
             if self._token.is_set():

@@ -15,6 +15,7 @@ import numpy as np
 from safetensors import safe_open
 
 from ...pddl import TeriyakiError
+from ...planners.base import PlannerCancelled, current_token
 from .graph import Batch, Vocabulary
 
 
@@ -76,7 +77,10 @@ class NumpyRelationalNet:
             code_share = (self.code_emb @ mlp.w1[:d] + mlp.b1)[codes]
             inputs.append((k, code_share, args, [mlp.w1[d * (j + 1):d * (j + 2)] for j in range(k)], mlp))
         targets = np.concatenate([a.reshape(-1) for _, _, a, _, _ in inputs]) if inputs else np.zeros(0, np.int64)
+        token = current_token()  # a plan stream's cancel: one pass over a large graph takes ~0.1 s
         for _ in range(self.iterations):
+            if token is not None and token.is_set():
+                raise PlannerCancelled("cancelled")
             msgs = []
             for _k, code_share, args, shares, mlp in inputs:
                 x = code_share.copy()
