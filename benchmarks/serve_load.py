@@ -125,10 +125,11 @@ async def burst_once(server: Server, clients: int, offset: int) -> dict:
     firsts = [f for f in map(first_action_s, replies) if f is not None]
     errors = [r.error or f"HTTP {r.status}" for r in replies if r.error or r.status != 200]
     invalid = sum(not plan_ok(r, p) for r, p in zip(replies, problems) if not (r.error or r.status != 200))
-    workers = {r.headers.get("x-teriyaki-worker") for r in replies}
+    workers = collections.Counter(r.headers.get("x-teriyaki-worker") for r in replies if r.headers)
     return {"clients": clients, "errors": len(errors), "error_examples": errors[:3], "invalid": invalid,
             "first_ms_median": 1000 * statistics.median(firsts), "first_ms_p99": 1000 * pct(firsts, 99),
-            "wall_s": wall, "plans_per_s": clients / wall, "workers_used": len(workers - {None})}
+            "wall_s": wall, "plans_per_s": clients / wall, "workers_used": len(workers),
+            "streams_per_worker": sorted(workers.values(), reverse=True)}
 
 
 def burst(args: argparse.Namespace) -> dict:
@@ -145,7 +146,7 @@ def burst(args: argparse.Namespace) -> dict:
             print(f"workers {workers}  {row['clients']:>3} clients: first action median "
                   f"{row['first_ms_median']:7.1f} ms  p99 {row['first_ms_p99']:7.1f} ms   errors {row['errors']}  "
                   f"invalid {row['invalid']}  "
-                  f"{row['plans_per_s']:5.1f} plans/s  ({row['workers_used']} workers answered)")
+                  f"{row['plans_per_s']:5.1f} plans/s  (streams per worker {row['streams_per_worker']})")
     print("targets: 50 clients p99 <= 100 ms, median <= 30 ms; 200 clients 0 errors, p99 <= 500 ms")
     return out
 

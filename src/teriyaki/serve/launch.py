@@ -1,10 +1,8 @@
-"""Starting the server: one process or `workers` uvicorn processes on one port.
+"""Starting the server: one process, or `workers` processes on one port (`workers.py`).
 
 Each worker is a whole server (its own models, ground-task cache, planning threads and counters) built by
-`app_from_environment` from the settings the parent leaves in the environment: uvicorn starts workers as
-fresh interpreters that import the app by name, so the settings cannot be passed as objects. Workers share
-nothing mutable; the kernel hands each new connection to one of them, and uvicorn's supervisor starts a
-new worker when one dies.
+`app_from_environment` from the settings the parent leaves in the environment: workers are fresh
+interpreters, so the settings travel as JSON, not as objects. Workers share nothing mutable.
 """
 
 from __future__ import annotations
@@ -52,8 +50,13 @@ def serve(models: dict[str, Path], limits: Limits, options: ServerOptions, host:
     os.environ[CONFIG_ENV] = settings_json(models, limits, per_worker, preload)
     print(f"teriyaki serve: http://{host}:{port} ({workers} worker{'s' if workers > 1 else ''}"
           f"{', API key required' if options.api_keys else ''})", file=sys.stderr, flush=True)
+    if workers > 1:
+        from .workers import supervise  # noqa: PLC0415
+
+        supervise(workers, host, port, log_level)
+        return
     uvicorn.run("teriyaki.serve.launch:app_from_environment", factory=True, host=host, port=port,
-                workers=workers if workers > 1 else None, log_level=log_level, timeout_graceful_shutdown=5)
+                log_level=log_level, timeout_graceful_shutdown=5)
 
 
 def settings_json(models: dict[str, Path], limits: Limits, options: ServerOptions, preload: bool) -> str:
