@@ -1,23 +1,20 @@
 """Starting the server: one process, or `workers` processes on one port (`workers.py`).
 
 Each worker is a whole server (its own models, ground-task cache, planning threads and counters) built by
-`app_from_environment` from the settings the parent leaves in the environment: workers are fresh
-interpreters, so the settings travel as JSON, not as objects. Workers share nothing mutable.
+`worker_app.app_from_environment` from the settings left in the environment. Workers share nothing mutable.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import ipaddress
-import json
 import os
 import sys
 from pathlib import Path
 
 from ..pddl import TeriyakiError
 from .config import Limits, ServerOptions
-
-CONFIG_ENV = "TERIYAKI_SERVE_CONFIG"
+from .worker_app import CONFIG_ENV, settings_json
 
 
 def is_loopback(host: str) -> bool:
@@ -55,28 +52,5 @@ def serve(models: dict[str, Path], limits: Limits, options: ServerOptions, host:
 
         supervise(workers, host, port, log_level)
         return
-    uvicorn.run("teriyaki.serve.launch:app_from_environment", factory=True, host=host, port=port,
+    uvicorn.run("teriyaki.serve.worker_app:app_from_environment", factory=True, host=host, port=port,
                 log_level=log_level, timeout_graceful_shutdown=5)
-
-
-def settings_json(models: dict[str, Path], limits: Limits, options: ServerOptions, preload: bool) -> str:
-    """What `app_from_environment` reads: the settings of one worker (or Ray replica) as JSON."""
-    return json.dumps({"models": {k: str(v) for k, v in models.items()}, "limits": dataclasses.asdict(limits),
-                       "options": dataclasses.asdict(options), "preload": preload})
-
-
-def app_from_environment():
-    """One worker's app, from the settings `serve` left in the environment (imported by uvicorn)."""
-    from .app import create_app  # noqa: PLC0415
-    from .registry import Registry  # noqa: PLC0415
-
-    try:
-        cfg = json.loads(os.environ[CONFIG_ENV])
-    except (KeyError, json.JSONDecodeError):
-        raise TeriyakiError(f"{CONFIG_ENV}: not set by `teriyaki serve` (start the server with that command)") from None
-    registry = Registry(models={k: Path(v) for k, v in cfg["models"].items()}, limits=Limits(**cfg["limits"]))
-    if cfg["preload"]:
-        registry.preload()
-    options = cfg["options"]
-    options["api_keys"] = tuple(options["api_keys"])
-    return create_app(registry, ServerOptions(**options))

@@ -1,6 +1,6 @@
 """The server as a Ray Serve deployment: replicas on every machine of a Ray cluster, scaled by load.
 
-Each replica is the same app as one uvicorn worker (`launch.app_from_environment`, built on the replica from
+Each replica is the same app as one worker (`worker_app.app_from_environment`, built on the replica from
 the settings in its environment), so streaming, cancel, limits and keys behave the same; Ray's proxy on each
 node takes the HTTP connections and sends each request to a replica with room (`max_ongoing_requests`),
 and Serve's autoscaler adds replicas when the ongoing requests per replica pass `target_ongoing_requests`.
@@ -18,16 +18,16 @@ import sys
 import threading
 
 from ..pddl import TeriyakiError
-from .launch import CONFIG_ENV, settings_json
+from .worker_app import CONFIG_ENV, settings_json
 
 DEPLOYMENT = "teriyaki"
 
 
 def application(config: str, min_replicas: int, max_replicas: int):
-    """The Serve application of the server with `config` (the JSON `launch.settings_json` writes)."""
+    """The Serve application of the server with `config` (the JSON `worker_app.settings_json` writes)."""
     from ray import serve  # noqa: PLC0415 (the ray extra)
 
-    from .launch import app_from_environment  # noqa: PLC0415
+    from .worker_app import app_from_environment  # noqa: PLC0415
 
     deployment = serve.deployment(
         serve.ingress(app_from_environment)(), name=DEPLOYMENT,

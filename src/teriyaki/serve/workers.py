@@ -67,7 +67,7 @@ def supervise(workers: int, host: str, port: int, log_level: str) -> None:
 def _worker(host: str, port: int, log_level: str) -> None:
     import uvicorn  # noqa: PLC0415
 
-    from .launch import app_from_environment  # noqa: PLC0415
+    from .worker_app import app_from_environment  # noqa: PLC0415
 
     app = app_from_environment()  # models loaded before the port is bound
     server = uvicorn.Server(uvicorn.Config(app, log_level=log_level, timeout_graceful_shutdown=5))
