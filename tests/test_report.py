@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 
 from teriyaki.data.build import BuildConfig, build_dataset
+from teriyaki.eval.config import CHOICES
 from teriyaki.eval.evaluate import evaluate
+from teriyaki.eval.report import LABELS, NEURAL, QUOTED
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,19 +22,34 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 def test_report_table_and_figures(reference: Path, tmp_path: Path) -> None:
     out = tmp_path / "docs"
     r = cli("report", "--problems", str(reference / "test" / "problems"), "--out", str(out), "--limit", "3",
-            "--domain", "joint_bar_macro", "--planner", "model", "model-free", "bfs", "gbfs",
-            "--curve", f"MACRO={ROOT / 'reports' / 'train_macro_metrics.csv'}", "--quiet")
+            "--domain", "joint_bar_macro", "--planner", "model", "model-free", "open-loop-free", "relational", "bfs",
+            "gbfs", "--curve", f"MACRO={ROOT / 'reports' / 'train_macro_metrics.csv'}", "--quiet")
     assert r.returncode == 0, r.stderr
     rows = {row["solver"]: row for row in map(json.loads, r.stdout.splitlines())}
-    assert rows["bfs (optimal)"]["optimality_ratio"] == 1.0 and rows["bfs (optimal)"]["problems"] == 3
-    assert rows["teriyaki model, state-fed, masked (default)"]["valid_pct"] == 100.0  # valid by construction
-    assert rows["gbfs (g + 5 h)"]["optimality_ratio"] >= 1.0
+    assert rows[LABELS["bfs"]]["optimality_ratio"] == 1.0 and rows[LABELS["bfs"]]["problems"] == 3
+    assert rows[LABELS["model"]]["valid_pct"] == 100.0  # valid by construction
+    assert rows[LABELS["relational"]]["valid_pct"] == 100.0 and rows[LABELS["open-loop-free"]]["problems"] == 3
+    assert rows[LABELS["gbfs"]]["optimality_ratio"] >= 1.0
     md = (out / "results.md").read_text()
     assert "Teriyaki GPT-3 (paper, open-loop, quoted) | 95.5" in md and "Probe (paper, quoted) | 98.6" in md
     for name in ("fig4_validity_vs_training_size.png", "fig5_plan_time.png", "fig6_first_action_vs_full_plan.png"):
         assert (out / name).stat().st_size > 1000 and f"]({name})" in md
     saved = json.loads((out / "results.json").read_text())
     assert len(saved["outcomes"]["joint_bar_macro"]["bfs"]) == 3
+
+
+def test_every_report_row_names_its_setting() -> None:
+    assert set(LABELS) == set(CHOICES)
+    for planner, label in LABELS.items():
+        if planner in NEURAL:  # which family, how the state reaches it, how it decodes, what completes it
+            assert label.startswith(("sequence model", "relational model")), label
+            assert sum(s in label for s in ("state-fed", "open-loop")) == 1, label
+            assert sum(s in label for s in ("masked", "free")) == 1, label
+            assert "fallback" in label, label
+        else:
+            assert "symbolic" in label, label
+    for q in QUOTED:  # the paper's rows: quoted, GPT-3's with its setting
+        assert q["solver"].endswith("quoted)") and ("GPT-3" not in q["solver"] or "open-loop" in q["solver"])
 
 
 def test_report_bad_inputs_are_one_line(tmp_path: Path) -> None:

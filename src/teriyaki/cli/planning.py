@@ -191,7 +191,8 @@ def add_report(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--data-out", help="folder for results.json (default: reports with the default --out, else --out)")
     r.add_argument("--domain", nargs="+", help=f"default: {' '.join(REPORT_DOMAINS)}")
     r.add_argument("--planner", nargs="+", choices=REPORT_ROWS, help=f"rows (default: {' '.join(REPORT_DEFAULT_ROWS)}"
-                   "); open-loop, open-loop-free: the shipped open-loop models (the paper's setting)")
+                   "); open-loop, open-loop-free: the shipped open-loop models (the paper's setting); relational: "
+                   "the shipped relational model, where the domain has one")
     r.add_argument("--model", action="append", default=[], metavar="DOMAIN=DIR",
                    help="model for a domain (default: the shipped one)")
     r.add_argument("--curve", action="append", default=[], metavar="LABEL=METRICS.CSV",

@@ -6,9 +6,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 DOMAINS = ("joint_bar_macro", "joint_bar_no_macro")
-PLANNERS = ("model", "model-free", "bfs", "gbfs", "fd")
-OPEN_LOOP = ("open-loop", "open-loop-free")  # the shipped open-loop models (the paper's setting), on request
-CHOICES = PLANNERS + OPEN_LOOP
+# every row by default: the sequence model state-fed and open-loop (the paper's setting), masked and free, the
+# relational model, and the symbolic planners
+PLANNERS = ("model", "model-free", "open-loop", "open-loop-free", "relational", "bfs", "gbfs", "ff", "fd")
+CHOICES = PLANNERS
 
 
 @dataclass

@@ -24,10 +24,18 @@ from ..plots import box_plot, validity_curves
 from .config import CHOICES, ReportConfig
 from .evaluate import Outcome, run_one, summarize
 
-LABELS = {"model": "teriyaki model, state-fed, masked (default)",
-          "model-free": "teriyaki model, state-fed, free (--no-mask --no-fallback)",
-          "open-loop": "teriyaki model, open-loop, masked", "open-loop-free": "teriyaki model, open-loop, free "
-          "(the paper's setting)", "bfs": "bfs (optimal)", "gbfs": "gbfs (g + 5 h)", "fd": "Fast Downward lama-first"}
+# Every row says its setting: which model family, state-fed or open-loop, masked or free, and its fallback;
+# the symbolic planners say so (tests/test_report.py checks every label).
+LABELS = {"model": "sequence model, state-fed, masked, bfs fallback (default)",
+          "model-free": "sequence model, state-fed, free, no fallback (--no-mask --no-fallback)",
+          "open-loop": "sequence model, open-loop, masked, bfs fallback",
+          "open-loop-free": "sequence model, open-loop, free, no fallback (the paper's setting)",
+          "relational": "relational model, state-fed, masked (chooses among applicable actions), value search, "
+                        "gbfs fallback",
+          "bfs": "bfs (symbolic, optimal)", "gbfs": "gbfs (symbolic, g + 5 h)",
+          "ff": "ff (symbolic, lazy greedy with FF and preferred operators)",
+          "fd": "Fast Downward lama-first (symbolic)"}
+NEURAL = ("model", "model-free", "open-loop", "open-loop-free", "relational")
 
 # The paper's Table 2 on the same 1000 problems (../shared/reference/README.md), quoted, not measured here.
 QUOTED = [
@@ -63,12 +71,10 @@ def run_planners(cfg: ReportConfig, progress: bool = True) -> dict[str, dict[str
         optimum: dict[str, int] = {}
         for planner in ("bfs", *[p for p in cfg.planners if p != "bfs"]):  # bfs first: the optimum for the rest
             neural, kind, subset, limit = None, planner, tasks, 60.0
-            if planner.startswith(("model", "open-loop")):
-                from ..model.shipped import load_planner  # noqa: PLC0415
-
-                free, open_loop = planner.endswith("-free"), planner.startswith("open-loop")
-                neural = load_planner(name, domain, None if open_loop else cfg.models.get(name), mask=not free,
-                                      fallback=None if free else "bfs", open_loop=open_loop)
+            if planner in NEURAL:
+                neural = _neural(planner, name, domain, cfg)
+                if neural is None:  # no such model for this domain (e.g. no relational NO-MACRO model yet)
+                    continue
                 kind = "model"
             elif planner == "fd":
                 from ..planners.external import fast_downward_driver  # noqa: PLC0415
@@ -92,6 +98,19 @@ def run_planners(cfg: ReportConfig, progress: bool = True) -> dict[str, dict[str
     return runs
 
 
+def _neural(planner: str, name: str, domain, cfg: ReportConfig):
+    """The loaded model of a neural row, or None if the domain has none of that family."""
+    from ..model.families import load_model  # noqa: PLC0415
+    from ..model.shipped import load_planner, shipped_relational  # noqa: PLC0415
+
+    if planner == "relational":
+        path = shipped_relational(name)
+        return None if path is None else load_model(path, domain, "gbfs")
+    free, open_loop = planner.endswith("-free"), planner.startswith("open-loop")
+    return load_planner(name, domain, None if open_loop else cfg.models.get(name), mask=not free,
+                        fallback=None if free else "bfs", open_loop=open_loop)
+
+
 def write_report(cfg: ReportConfig, runs: dict[str, dict[str, list[Outcome]]]) -> dict:
     out = Path(cfg.out)
     rows = []
@@ -108,7 +127,7 @@ def write_report(cfg: ReportConfig, runs: dict[str, dict[str, list[Outcome]]]) -
     waits = {}
     for name, bp in runs.items():
         for p, oc in bp.items():
-            if p.startswith(("model", "open-loop")):
+            if p in NEURAL:
                 waits[f"{_short(name)} {p}\nfirst action"] = [o.first_action_s for o in oc if o.first_action_s]
             waits[f"{_short(name)} {p}\nfull plan"] = [o.seconds for o in oc if o.valid]
     box_plot(out / figures["fig6"], waits, "waiting time before execution can start (s)")
@@ -148,10 +167,13 @@ def _markdown(cfg: ReportConfig, rows: list[dict], quoted: list[dict], figures: 
              "optimal plans on the problems that planner solved (quoted rows: their mean steps over the exact "
              "optimum mean of all 1000 problems, 9.153 MACRO / 14.739 NO-MACRO). Times are per problem, wall clock, "
              "one process; a symbolic planner's first action comes with its whole plan.", "",
-             "Setting: the teriyaki model rows are **state-fed** (the engine gives the model the current state "
-             "before each action, `:goal ... :state ... :plan`); the paper's GPT-3 was **open-loop** (it read the "
-             "problem once, fluent `:init` + `:goal`, and wrote the whole plan). Free decoding here is the "
-             "state-fed model without the action mask, not the paper's setting.", ""]
+             "Settings, named in every row: **state-fed** (the engine gives the model the current state before "
+             "each action, `:goal ... :state ... :plan`) or **open-loop** (the paper's: the model reads the problem "
+             "once, fluent `:init` + `:goal`, and writes the whole plan; the paper's GPT-3 row); **masked** (the "
+             "decoder may only write actions the engine says are applicable) or **free**; and the fallback that "
+             "completes a plan the model leaves short of the goal (`goal w/o fallback %` says how often it was "
+             "not needed). The relational model reads the state as a graph and scores the applicable actions, so "
+             "it is state-fed and masked by construction. All on this machine's CPU, no GPU.", ""]
     for name in dict.fromkeys(r["domain"] for r in rows):
         lines += [f"## {_short(name)}", "", "| " + " | ".join(c for c, _ in COLUMNS) + " |",
                   "|" + "---|" * len(COLUMNS)]
