@@ -252,10 +252,20 @@ def test_a_slow_body_gets_408_and_holds_nothing_up() -> None:
                          b"Content-Length: 1000\r\n\r\n{")
             _, events = stream_plan(url, MACRO_PROBLEMS[0])  # served while the slow client holds its connection
             assert_valid(MACRO_PROBLEMS[0], events)
-            reply = slow.recv(4096).decode()
-        assert reply.startswith("HTTP/1.1 408") and "not received within 1 s" in reply
+            reply = b""
+            while b"\r\n\r\n" not in reply or len(reply.split(b"\r\n\r\n", 1)[1]) < _length(reply):
+                chunk = slow.recv(4096)  # the headers and the body may come in separate segments
+                if not chunk:
+                    break
+                reply += chunk
+        assert reply.startswith(b"HTTP/1.1 408") and b"not received within 1 s" in reply, reply
     finally:
         stop(proc)
+
+
+def _length(reply: bytes) -> int:
+    head = reply.split(b"\r\n\r\n", 1)[0].decode().lower()
+    return next((int(line.split(":", 1)[1]) for line in head.split("\r\n") if line.startswith("content-length:")), 0)
 
 
 # ----------------------------------------------------------------------------------------- Ray Serve

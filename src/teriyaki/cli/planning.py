@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shlex
 import sys
 from pathlib import Path
 
@@ -216,7 +217,8 @@ def run_report(args: argparse.Namespace) -> int:
                        **given(args, ReportConfig, ("planner", "domain", "limit", "fd_limit", "fd_timeout"),
                                {"planner": "planners", "domain": "domains"}))
     cfg.planners, cfg.domains = tuple(cfg.planners), tuple(cfg.domains)
-    result = write_report(cfg, run_planners(cfg, progress=not args.quiet))
+    command = "teriyaki " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["report"] else None
+    result = write_report(cfg, run_planners(cfg, progress=not args.quiet), command)
     print_rows(result)
     print(f"wrote {cfg.out / 'results.md'}, {data_out / 'results.json'} and {len(result['figures'])} figures",
           file=sys.stderr)

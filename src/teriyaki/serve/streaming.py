@@ -5,12 +5,16 @@ a fallback or value search included (the server counts how long that took: /heal
 
 from __future__ import annotations
 
+import asyncio
 import json
+import threading
 import time
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Callable
 
 from ..model.base import PlanStream
 from .deps import ServerState
+
+_SLICE_END, _STREAM_END = object(), object()
 
 
 async def actions(stream: PlanStream, seconds: float, state: ServerState) -> AsyncIterator:
@@ -21,15 +25,19 @@ async def actions(stream: PlanStream, seconds: float, state: ServerState) -> Asy
     stream.on_stopped = state.stream_stopped
     deadline = time.perf_counter() + seconds
     finished = False
+    inbox = _Inbox(asyncio.get_running_loop())
+    step = None
     try:
         while True:
             # priority: the actions this stream has sent, so that every waiting first action goes first
-            batch = await state.scheduler.run(len(stream.plan), take, stream)
-            for action in batch:
-                yield action
-            if not batch:
-                finished = True
-                return
+            step = asyncio.ensure_future(state.scheduler.run(len(stream.plan), run_slice, stream, inbox.deliver))
+            while (item := await inbox.get()) is not _SLICE_END:
+                if item is _STREAM_END:
+                    finished = True
+                    return
+                if isinstance(item, BaseException):
+                    raise item
+                yield item
             if time.perf_counter() > deadline:
                 stream.cancel()
                 stream.summary.stop_reason, stream.summary.error = "time-limit", f"over {seconds} s"
@@ -37,23 +45,56 @@ async def actions(stream: PlanStream, seconds: float, state: ServerState) -> Asy
                 return
     finally:
         counters["active_streams"] -= 1
+        if step is not None and not step.done():
+            step.cancel()  # a step still queued is skipped; one running stops at the cancel below
         if not finished:  # the client went away (or the server is stopping)
             stream.cancel()
             counters["cancelled"] += 1
 
 
-def take(stream: PlanStream, slice_s: float = 0.005) -> list:
-    """The stream's next action alone if it has sent none (the first action goes out at once), else the
-    actions it decides within `slice_s` (fewer hops between the planning thread and the event loop);
-    [] at its end."""
-    out: list = []
+class _Inbox:
+    """Items from a planning thread to the event loop, each as soon as it is decided, with one wake-up of the
+    loop per burst (actions decided faster than the loop runs share one) instead of one per action."""
+
+    def __init__(self, loop: asyncio.AbstractEventLoop) -> None:
+        self._loop, self._lock, self._wake = loop, threading.Lock(), asyncio.Event()
+        self._pending: list[object] = []
+        self._ready: list[object] = []
+
+    def deliver(self, item: object) -> None:  # on the planning thread
+        with self._lock:
+            self._pending.append(item)
+            first = len(self._pending) == 1
+        if first:
+            self._loop.call_soon_threadsafe(self._wake.set)
+
+    async def get(self) -> object:  # on the event loop
+        while not self._ready:
+            await self._wake.wait()
+            with self._lock:
+                self._ready, self._pending = self._pending, []
+                self._wake.clear()
+        return self._ready.pop(0)
+
+
+def run_slice(stream: PlanStream, deliver: Callable[[object], None], slice_s: float = 0.005) -> None:
+    """One step on a planning thread: the stream's next action alone if it has sent none (the first action
+    goes out at once), else the actions it decides within `slice_s` (fewer hops through the queue); each is
+    delivered as soon as it is decided, so a long search after some actions does not hold them back."""
     t0 = time.perf_counter()
-    while not out or (len(stream.plan) > len(out) and time.perf_counter() - t0 < slice_s):
-        action = next(stream, None)
-        if action is None:
-            break
-        out.append(action)
-    return out
+    first = not stream.plan
+    try:
+        while True:
+            action = next(stream, None)
+            if action is None:
+                deliver(_STREAM_END)
+                return
+            deliver(action)
+            if first or time.perf_counter() - t0 >= slice_s:
+                deliver(_SLICE_END)
+                return
+    except Exception as e:  # noqa: BLE001 (raised to the request, as the step's own error would be)
+        deliver(e)
 
 
 async def numbered(it: AsyncIterator) -> AsyncIterator[tuple[int, object]]:
