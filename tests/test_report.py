@@ -31,11 +31,19 @@ def test_report_table_and_figures(reference: Path, tmp_path: Path) -> None:
     assert rows[LABELS["relational"]]["valid_pct"] == 100.0 and rows[LABELS["open-loop-free"]]["problems"] == 3
     assert rows[LABELS["gbfs"]]["optimality_ratio"] >= 1.0
     md = (out / "results.md").read_text()
+    assert "No relational row" not in md  # MACRO has a relational model
     assert "Teriyaki GPT-3 (paper, open-loop, quoted) | 95.5" in md and "Probe (paper, quoted) | 98.6" in md
     for name in ("fig4_validity_vs_training_size.png", "fig5_plan_time.png", "fig6_first_action_vs_full_plan.png"):
         assert (out / name).stat().st_size > 1000 and f"]({name})" in md
     saved = json.loads((out / "results.json").read_text())
     assert len(saved["outcomes"]["joint_bar_macro"]["bfs"]) == 3
+
+
+def test_a_row_without_a_model_is_said_not_silently_dropped(reference: Path, tmp_path: Path) -> None:
+    r = cli("report", "--problems", str(reference / "test" / "problems"), "--out", str(tmp_path), "--limit", "1",
+            "--domain", "joint_bar_no_macro", "--planner", "relational", "bfs", "--quiet")
+    assert r.returncode == 0, r.stderr
+    assert "No relational row: no such model for this domain." in (tmp_path / "results.md").read_text()
 
 
 def test_every_report_row_names_its_setting() -> None:

@@ -182,6 +182,10 @@ def _markdown(cfg: ReportConfig, rows: list[dict], quoted: list[dict], figures: 
                   "|" + "---|" * len(COLUMNS)]
         for r in [r for r in rows if r["domain"] == name] + [q for q in quoted if q["domain"] == name]:
             lines.append("| " + " | ".join(_fmt(r.get(k)) for _, k in COLUMNS) + " |")
+        missing = [p for p in cfg.planners if p in NEURAL and not any(r["domain"] == name and r["planner"] == p
+                                                                      for r in rows)]
+        if missing:
+            lines += ["", f"No {', '.join(missing)} row: no such model for this domain."]
         fd = next((r for r in rows if r["domain"] == name and r["planner"] == "fd"), None)
         if fd is not None:
             lines += ["", f"Fast Downward ran on the first {fd['problems']} problems only (timeout "
