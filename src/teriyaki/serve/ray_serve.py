@@ -16,8 +16,10 @@ import logging
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from ..pddl import TeriyakiError
+from .config import Limits, ServerOptions
 from .worker_app import CONFIG_ENV, settings_json
 
 DEPLOYMENT = "teriyaki"
@@ -38,8 +40,8 @@ def application(config: str, min_replicas: int, max_replicas: int):
     return deployment.bind()
 
 
-def serve_on_ray(models, limits, options, host: str, port: int, address: str | None, replicas: tuple[int, int],
-                 preload: bool = True) -> None:
+def serve_on_ray(models: dict[str, Path], limits: Limits, options: ServerOptions, host: str, port: int,
+                 address: str | None, replicas: tuple[int, int], preload: bool = True) -> None:
     """Deploy on the Ray cluster at `address` (None: a local one started here) and serve until stopped."""
     try:
         import ray  # noqa: PLC0415
@@ -50,9 +52,9 @@ def serve_on_ray(models, limits, options, host: str, port: int, address: str | N
     if not 1 <= low <= high:
         raise TeriyakiError(f"--replicas {low}:{high}: expected 1 <= MIN <= MAX")
     config = settings_json(models, limits, options, preload)  # a rate limit applies per replica
-    options = dict(logging_level=logging.WARNING, log_to_driver=False, include_dashboard=False)
+    quiet = dict(logging_level=logging.WARNING, log_to_driver=False, include_dashboard=False)
     try:  # no address: a private local instance, even where `ray start` left a cluster running
-        ray.init(address=address, **options) if address else ray.init(address="local", **options)
+        ray.init(address=address or "local", **quiet)
     except (ConnectionError, ValueError, RuntimeError) as e:
         raise TeriyakiError(f"--ray-address {address}: cannot connect to a Ray cluster ({e})" if address else
                             f"serve --ray: cannot start a local Ray instance ({e})") from None
