@@ -23,7 +23,8 @@ from .parsers import cache_dir
 
 MAX_ACTIONS = 50_000  # larger tasks are not stored (the file would be tens of MB)
 MIN_SECONDS = 0.02  # nor tasks that ground faster than this (reading would not pay for writing)
-MAX_FILES = 64
+MAX_BYTES = 8 << 20  # nor files larger than this: with MAX_FILES, at most 256 MB of cache (MACRO: 0.3 MB)
+MAX_FILES = 32
 _SOURCES = ("actions.py", "grounding.py", "task.py", "lifted.py", "init_only.py", "ground_cache.py")
 _code_hash: bytes | None = None
 
@@ -77,6 +78,8 @@ def save_grounding(stem: str, atoms: list[tuple[str, ...]], actions: list[Ground
         rows.append((a.name, a.args, a.pre_formula, a.add_atoms, a.del_atoms, tuple(ce)))
     try:
         data = marshal.dumps((atoms, list(index), rows))
+        if len(data) > MAX_BYTES:
+            return
         old = sorted(folder.glob("ground-*.marshal"), key=lambda p: p.stat().st_mtime)
         for p in old[:max(0, len(old) - MAX_FILES + 1)]:
             p.unlink(missing_ok=True)
