@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from itertools import product
 
-from teriyaki.pddl.syntax import ActionSchema, And, Atom, DomainModel, Eq, Formula, Not, Or, ProblemModel, Quantified
+from teriyaki.pddl.lifted import ActionSchema, And, Atom, DomainModel, Eq, Formula, Not, Or, ProblemModel, Quantified
 
 Fact = tuple[str, ...]
 

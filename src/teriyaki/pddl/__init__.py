@@ -4,7 +4,8 @@ This package is the ground floor: it imports nothing else of teriyaki.
 """
 
 from .errors import PDDLError, PlanError, TeriyakiError
-from .syntax import DomainModel, ProblemModel, load_domain, load_domain_text, load_problem, load_problem_text
+from .lifted import DomainModel, ProblemModel
+from .syntax import load_domain, load_domain_text, load_problem, load_problem_text
 from .task import GroundAction, State, Task, atom_ids
 
 __all__ = [

@@ -18,7 +18,7 @@ from collections import Counter
 from collections.abc import Callable
 
 from .grounding import GFALSE, GTRUE, Grounder, _and, conjuncts, evaluate
-from .syntax import TRUE, ActionSchema, Atom, Effect, Eq, Formula, Not, Quantified
+from .lifted import TRUE, ActionSchema, Atom, Effect, Eq, Formula, Not, Quantified
 
 MASK_CACHE_BITS = 1 << 14  # masks of atoms below this index are kept on the action (<= 2 KiB each)
 _SMALL_TASK_ATOMS = 4096  # up to here the trie tests bits with `s & bit` (fastest on small ints)

@@ -17,7 +17,7 @@ import itertools
 from collections import defaultdict
 from collections.abc import Callable, Iterator
 
-from .syntax import And, Atom, Eq, Formula, Not, Or, Quantified
+from .lifted import And, Atom, Eq, Formula, Not, Or, Quantified
 
 GTRUE = ("true",)
 GFALSE = ("false",)

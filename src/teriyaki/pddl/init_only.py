@@ -16,7 +16,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 from .grounding import conjuncts
-from .syntax import Atom, DomainModel, Formula
+from .lifted import Atom, DomainModel, Formula
 
 
 def init_only_atoms(domain: DomainModel, static_preds: set[str]) -> set[int]:

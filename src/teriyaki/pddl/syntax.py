@@ -12,21 +12,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import PDDLError, TeriyakiError
-from .lifted import (  # noqa: F401 (re-exported: the other modules import the model from here)
-    SUPPORTED_REQUIREMENTS,
-    TRUE,
-    ActionSchema,
-    And,
-    Atom,
-    DomainModel,
-    Effect,
-    Eq,
-    Formula,
-    Not,
-    Or,
-    ProblemModel,
-    Quantified,
-)
+from .lifted import DomainModel, ProblemModel
 from .parsers import domain_cache_get, domain_cache_put
 from .quick_problem import read_problem
 

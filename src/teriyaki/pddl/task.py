@@ -23,7 +23,8 @@ from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
 from .ground_cache import cache_key, load_grounding, save_grounding
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
 from .init_only import init_only_atoms, init_only_predicates
-from .syntax import And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, load_domain, load_problem
+from .lifted import And, Atom, DomainModel, Eq, Formula, Not, ProblemModel
+from .syntax import load_domain, load_problem
 
 State = NewType("State", int)
 _SUCCESSOR_CACHE_LIMIT = 2_000_000  # states; ~0.5 GB for joint_bar, whose whole space is ~3e5 states

@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 from ..pddl import Task, TeriyakiError
+from ..pddl.lifted import TRUE
 from ..pddl.plan import parse_plan, step_lines
-from ..pddl.syntax import TRUE
 from ..pddl.validate import validate
 from .base import NoPlan, PlannerTimeout, SearchResult
 
