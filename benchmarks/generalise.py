@@ -3,6 +3,7 @@ side by side with the sequence model, gbfs, bfs (where it copes) and Fast Downwa
 
     python benchmarks/generalise.py --domain blocksworld --model src/teriyaki/model/shipped/relational/blocksworld
     python benchmarks/generalise.py --domain joint_bar_macro --exclude-fd
+    python benchmarks/generalise.py --domain joint_bar_no_macro --exclude-fd
     python benchmarks/generalise.py --render          # docs/generalisation.md + plots from the JSON
 
 Every size is a set of fresh problems from the domain's generator (seed 7000 + size, none equal to a
@@ -37,12 +38,13 @@ from teriyaki.planners import PLANNERS, NoPlan, PlannerTimeout  # noqa: E402
 
 OUT = Path("docs")
 RESULTS = Path("reports") / "generalisation.json"
-SIZES = {"blocksworld": ["4-7", "10", "15", "20", "30"], "joint_bar_macro": ["4", "5", "6", "7", "8"]}
+SIZES = {"blocksworld": ["4-7", "10", "15", "20", "30"], "joint_bar_macro": ["4", "5", "6", "7", "8"],
+         "joint_bar_no_macro": ["4", "5", "6", "7", "8"]}
 REFERENCE = Path(os.environ.get("TERIYAKI_REFERENCE", "../shared/reference"))
 
 
 def problems(domain: str, size: str, n: int, exclude: set[str]) -> list[tuple[str, str]]:
-    if domain == "joint_bar_macro" and size == "4":
+    if domain.startswith("joint_bar") and size == "4":  # the shared files serve both domains
         files = problem_files(REFERENCE / "test" / "problems")[:n]
         return [(f.name, f.read_text()) for f in files]
     lo, _, hi = size.partition("-")

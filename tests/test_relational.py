@@ -108,9 +108,12 @@ def test_cli_train_and_plan_relational(tmp_path: Path, tiny_model: Path) -> None
     build_dataset(BuildConfig(domain="blocksworld", n=30, out=data, seed=4, planner="bfs", workers=1, n_validation=3,
                               n_test=2, params={"min_blocks": 3, "max_blocks": 4}), progress=False)
     r = cli("train", "--arch", "relational", "--data", str(data), "--out", str(tmp_path / "m"), "--schedule", "25",
-            "--epochs", "1", "--eval-n", "2", "--hidden", "16", "--iterations", "2", "--threads", "1", "--quiet")
+            "--epochs", "1", "--eval-n", "2", "--hidden", "16", "--iterations", "2", "--threads", "1", "--quiet",
+            "--optimal-labels")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "m" / "metrics.csv").read_text().startswith("train_pairs,")
+    labels = json.loads((tmp_path / "m" / "config.json").read_text())["labels"]
+    assert labels["kind"] == "optimal" and labels["relabelled"] == 25 and labels["optimal_actions_per_step"] >= 1
     problem = tmp_path / "big.pddl"
     problem.write_text(blocksworld.generate(1, 9, min_blocks=12, max_blocks=12)[0])
     r = cli("plan", "blocksworld", str(problem), "--model", str(tiny_model), "--json")

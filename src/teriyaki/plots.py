@@ -41,7 +41,8 @@ def box_plot(path: str | Path, groups: dict[str, list[float]], ylabel: str, log:
 
 def validity_curves(path: str | Path, curves: dict[str, list[dict]]) -> None:
     """The paper's Figure 4: valid plans against training-set size, one line pair per training run
-    (rows of a training metrics.csv): free generation solid, masked without fallback dashed."""
+    (rows of a training metrics.csv): free generation solid, masked without fallback dashed; a relational
+    run (its CSV has `greedy_valid_pct`) one dotted line, its greedy policy alone (masked by construction)."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ticks: set[int] = set()
@@ -49,9 +50,11 @@ def validity_curves(path: str | Path, curves: dict[str, list[dict]]) -> None:
         xs = [int(r["train_pairs"]) for r in rows]
         ticks |= set(xs)
         color = f"C{i}"
-        for key, style, what in [("free_valid_pct", "o-", "free"), ("masked_no_fallback_valid_pct", "s--", "masked")]:
+        kinds = ([("greedy_valid_pct", "^:", "greedy, no fallback")] if rows and "greedy_valid_pct" in rows[0]
+                 else [("free_valid_pct", "o-", "free"), ("masked_no_fallback_valid_pct", "s--", "masked")])
+        for key, style, what in kinds:
             ys = [float(r[key]) if r.get(key) not in (None, "") else float("nan") for r in rows]
-            ax.plot(xs, ys, style, color=color, label=f"{label}, {what}", alpha=1.0 if what == "free" else 0.6)
+            ax.plot(xs, ys, style, color=color, label=f"{label}, {what}", alpha=0.6 if what == "masked" else 1.0)
     ax.set_xscale("log", base=2)
     ax.set_xticks(sorted(ticks), [str(x) for x in sorted(ticks)])
     ax.set_xlabel("training pairs")

@@ -62,7 +62,8 @@ def run_dataset_build(args: argparse.Namespace) -> int:
 # Every training option, and the config field it sets where the names differ; `given` refuses one that the
 # chosen family's config lacks.
 TRAIN_OPTIONS = ("schedule", "init", "epochs", "seed", "batch_size", "lr", "layers", "embd", "heads", "hidden",
-                 "iterations", "value_weight", "eval_n", "mix", "mix_n", "threads", "n", "lora")
+                 "iterations", "value_weight", "optimal_labels", "label_time_limit", "eval_n", "mix", "mix_n",
+                 "threads", "n", "lora")
 TRAIN_RENAME = {"layers": "n_layer", "embd": "n_embd", "heads": "n_head"}
 
 
@@ -107,6 +108,11 @@ def add_train(sub: argparse._SubParsersAction) -> None:
                    f"{default_of(RelationalTrainConfig, 'iterations')})")
     r.add_argument("--value-weight", type=float, help=f"weight of the value-head loss (default "
                    f"{default_of(RelationalTrainConfig, 'value_weight')})")
+    r.add_argument("--optimal-labels", action="store_true", help="teach every optimal action of a state, from a "
+                   "breadth-first search per pair (small state spaces; a pair whose search runs out of time keeps "
+                   "its teacher's labels)")
+    r.add_argument("--label-time-limit", type=float, metavar="S", help=f"seconds of that search per pair (default "
+                   f"{default_of(RelationalTrainConfig, 'label_time_limit')})")
     h = t.add_argument_group("Hugging Face backend")
     h.add_argument("--backend", choices=["native", "hf"], default="native",
                    help="hf: fine-tune a local Hugging Face causal LM (--base-model) on the paper's JSONL")

@@ -195,7 +195,8 @@ def _markdown(cfg: ReportConfig, rows: list[dict], quoted: list[dict], figures: 
     if "fig4" in figures:
         lines += [f"![validity vs training-set size]({figures['fig4']})", "",
                   "Figure 4: valid plans on the validation split after each training-set size (solid: free "
-                  "generation; dashed: masked decoding without fallback). Curves: "
+                  "generation; dashed: masked decoding without fallback; dotted: a relational model's greedy policy "
+                  "alone, no search, no fallback). Curves: "
                   + "; ".join(f"{k} ({len(v)} sizes)" for k, v in curves.items()) + ".", ""]
     lines += [f"![full-plan time]({figures['fig5']})", "", "Figure 5: time to a complete plan, per planner and "
               "domain (log scale).", "", f"![first action vs full plan]({figures['fig6']})", "",

@@ -21,3 +21,5 @@ class RelationalTrainConfig:
     value_weight: float = 0.1
     eval_n: int = 100
     threads: int | None = None
+    optimal_labels: bool = False  # every optimal action of a state is a right answer (labels.optimal_labels)
+    label_time_limit: float = 10.0  # seconds of breadth-first search per pair for those labels

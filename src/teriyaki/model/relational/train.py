@@ -28,6 +28,7 @@ from ..pairs import Pair, load_pairs
 from .checkpoint import load_relational, save_relational
 from .config import RelationalTrainConfig
 from .graph import ActionSet, Graph, TaskGraphs, Vocabulary, collate
+from .labels import LabelledPlan, optimal_labels, teacher_labels
 from .network import RelationalConfig, RelationalNet
 from .planner import RelationalPlanner
 
@@ -41,28 +42,36 @@ class Sample:
     actions: ActionSet
     target: int  # index of the teacher's action among the applicable ones; -1 at the goal
     distance: int  # teacher's remaining plan length
+    right: tuple[int, ...] = ()  # indices of every action that counts as right (empty: just `target`)
 
 
-def samples_of(pairs: list[Pair], vocab: Vocabulary, max_actions: int | None = None, seed: int = 0) -> list[Sample]:
+def samples_of(pairs: list[Pair], vocab: Vocabulary, max_actions: int | None = None, seed: int = 0,
+               labels: list[LabelledPlan] | None = None) -> list[Sample]:
     """One sample per plan step (and one at the goal). With `max_actions`, a state with more applicable
-    actions keeps the teacher's and a random subset of the others (a sampled softmax): childsnack states
-    have thousands, and scoring them all made one training step take seconds."""
+    actions keeps the right ones and a random subset of the others (a sampled softmax): childsnack states
+    have thousands, and scoring them all made one training step take seconds. `labels`: the plan and the
+    right actions of each pair (`labels.optimal_labels`); default: the pair's own plan, one per step."""
     out, rng = [], random.Random(seed)
-    for p in pairs:
+    for p, lab in zip(pairs, labels or teacher_labels(pairs)):
         task, graphs = p.task, TaskGraphs(vocab, p.task)
         s = task.init
-        for i, a in enumerate(p.plan):
+        for i, a in enumerate(lab.plan):
+            good = lab.choices[i] if lab.choices else [a]
             options = task.applicable_actions(s)
             if max_actions is not None and len(options) > max_actions:
-                others = [o for o in options if o is not a]
-                options = sorted([a, *rng.sample(others, max_actions - 1)], key=lambda o: o.id)
-            out.append(Sample(graphs.encode(s), graphs.actions(options), options.index(a), len(p.plan) - i))
+                others = [o for o in options if o not in good]
+                keep = max(0, max_actions - len(good))
+                options = sorted([*good, *rng.sample(others, min(keep, len(others)))], key=lambda o: o.id)
+            right = tuple(options.index(g) for g in good) if len(good) > 1 else ()
+            out.append(Sample(graphs.encode(s), graphs.actions(options), options.index(a), len(lab.plan) - i, right))
             s = task.apply(s, a)
         out.append(Sample(graphs.encode(s), graphs.actions([]), -1, 0))
     return out
 
 
 def batch_losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor, torch.Tensor, int, int]:
+    """Policy loss (minus the log of the probability given to the right actions of each state), value loss,
+    and how many states' top-scored action is a right one, of how many."""
     b = collate([x.graph for x in batch], [x.actions for x in batch])
     h, ctx = net.embed(b)
     scores = net.action_scores(b, h, ctx)
@@ -76,10 +85,17 @@ def batch_losses(net: RelationalNet, batch: list[Sample]) -> tuple[torch.Tensor,
         peak = torch.full((b.n_graphs,), -1e9).scatter_reduce(0, owner, scores.detach(), "amax")
         z = torch.zeros(b.n_graphs).index_add_(0, owner, torch.exp(scores - peak[owner]))
         log_z = peak + torch.log(z.clamp_min(1e-30))
-        targets = torch.tensor([b.action_offsets[i] + batch[i].target for i in has])
+        # The right actions of each state, as (state, action position) pairs: log of the sum of their
+        # probabilities, computed like log_z over the right actions only.
+        rows = [(k, b.action_offsets[i] + j) for k, i in enumerate(has) for j in (batch[i].right or (batch[i].target,))]
+        row_of = torch.tensor([r for r, _ in rows])
+        pos = torch.tensor([q for _, q in rows])
         idx = torch.tensor(has)
-        policy = (log_z[idx] - scores[targets]).mean()
-        correct = int((peak[idx] <= scores[targets].detach()).sum())
+        good = torch.zeros(len(has)).index_add_(0, row_of, torch.exp(scores[pos] - peak[idx][row_of]))
+        log_good = peak[idx] + torch.log(good.clamp_min(1e-30))
+        policy = (log_z[idx] - log_good).mean()
+        best = torch.full((len(has),), -1e9).scatter_reduce(0, row_of, scores[pos].detach(), "amax")
+        correct = int((peak[idx] <= best).sum())
     values = net.values(b, h, ctx)
     value = F.smooth_l1_loss(values, torch.tensor([float(x.distance) for x in batch]))
     return policy, value, correct, len(has)
@@ -103,6 +119,7 @@ def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[
     if len(train_pairs) < cfg.schedule[0]:
         raise TeriyakiError(f"{cfg.data[0]}: {len(train_pairs)} training pairs, schedule starts at {cfg.schedule[0]}")
     schedule = [n for n in cfg.schedule if n <= len(train_pairs)]
+    train_pairs = train_pairs[:schedule[-1]]  # pairs no stage trains on are neither labelled nor encoded
     if cfg.init is not None:
         net, _ = load_relational(cfg.init)
         net.vocab.check_domain(domain, str(cfg.init))
@@ -110,19 +127,21 @@ def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[
         net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
     vocab = net.vocab
     t0 = time.perf_counter()
-    samples = samples_of(train_pairs, vocab)
+    labels, val_labels, label_stats = _labels(cfg, train_pairs, val_pairs)
+    samples = samples_of(train_pairs, vocab, labels=labels)
     starts, k = [], 0  # stage n trains on the samples of the first n pairs
-    for p in train_pairs:
+    for lab in labels:
         starts.append(k)
-        k += len(p.plan) + 1
+        k += len(lab.plan) + 1
     starts.append(k)
-    val_samples = samples_of(val_pairs, vocab)
+    val_samples = samples_of(val_pairs, vocab, labels=val_labels)
     print(f"relational: {len(samples)} training samples from {len(train_pairs)} pairs in "
           f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
     out = Path(cfg.out)
     meta = {"tag": domain.name.upper(), "data": [str(d) for d in cfg.data], "seed": cfg.seed,
             "domain_name": domain.name, "schedule": schedule, "epochs": cfg.epochs, "batch_size": cfg.batch_size,
-            "lr": cfg.lr, "value_weight": cfg.value_weight, "init": str(cfg.init) if cfg.init else None}
+            "lr": cfg.lr, "value_weight": cfg.value_weight, "init": str(cfg.init) if cfg.init else None,
+            "labels": label_stats}
     opt = torch.optim.AdamW(net.parameters(), lr=cfg.lr, weight_decay=1e-4)
     rows: list[dict] = []
     for n in schedule:
@@ -139,6 +158,20 @@ def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[
     save_relational(out, net, {**meta, "train_pairs": schedule[-1],
                                "train_seconds": round(time.perf_counter() - t0, 1)})
     return rows
+
+
+def _labels(cfg: RelationalTrainConfig, train: list[Pair],
+            val: list[Pair]) -> tuple[list[LabelledPlan], list[LabelledPlan], dict]:
+    """The teacher's labels, or with `cfg.optimal_labels` every optimal action (validation too, so that its
+    action accuracy counts any optimal choice as right)."""
+    if not cfg.optimal_labels:
+        return teacher_labels(train), teacher_labels(val), {"kind": "teacher"}
+    t0 = time.perf_counter()
+    labels, stats = optimal_labels(train, cfg.label_time_limit, cfg.threads)
+    val_labels, _ = optimal_labels(val, cfg.label_time_limit, cfg.threads)
+    stats = {"kind": "optimal", **stats, "seconds": round(time.perf_counter() - t0, 1)}
+    print("relational labels: " + ", ".join(f"{k}={v}" for k, v in stats.items()), file=sys.stderr)
+    return labels, val_labels, stats
 
 
 def _load(data: list[Path], eval_n: int) -> tuple[list[Pair], list[Pair], object]:
