@@ -115,8 +115,8 @@ def bench(args: argparse.Namespace) -> None:
     seq_path = args.sequence_model or shipped_model(domain_spec)
     seq = load_planner(domain_spec, domain, seq_path, fallback="bfs") if seq_path else None
     planners = ["relational", "sequence", "gbfs", "bfs", "lama-first"]
-    planners = [p for p in planners
-                if not (p == "sequence" and seq is None) and not (p == "lama-first" and args.exclude_fd)]
+    planners = [p for p in planners if (not args.planners or p in args.planners)
+                and not (p == "sequence" and seq is None) and not (p == "lama-first" and args.exclude_fd)]
     results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
     table = results.setdefault(domain_spec, {})
     gave_up: set[str] = set()
@@ -246,6 +246,7 @@ def main() -> None:
     ap.add_argument("--timeout", type=float, default=30.0, help="seconds per problem for symbolic planners")
     ap.add_argument("--exclude-fd", action="store_true", help="skip lama-first (joint_bar MACRO never grounds)")
     ap.add_argument("--force", action="store_true", help="rerun entries already in the JSON")
+    ap.add_argument("--planners", nargs="+", help="only these rows (e.g. relational after retraining it)")
     ap.add_argument("--render", action="store_true", help="only rewrite the markdown and plots")
     args = ap.parse_args()
     if args.render or not args.domain:

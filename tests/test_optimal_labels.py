@@ -10,7 +10,7 @@ import torch
 from teriyaki.domains import blocksworld, joint_bar, resolve_domain
 from teriyaki.model.pairs import Pair
 from teriyaki.model.relational.graph import Vocabulary, collate
-from teriyaki.model.relational.labels import optimal_labels
+from teriyaki.model.relational.labels import LabelCache, optimal_labels
 from teriyaki.model.relational.network import RelationalConfig, RelationalNet
 from teriyaki.model.relational.train import batch_losses, samples_of
 from teriyaki.pddl import Task, load_problem_text
@@ -91,3 +91,28 @@ def test_loss_is_minus_log_of_the_right_actions_probability() -> None:
         expected += -math.log(float(p[right].sum().detach()))
     assert count == len(samples) and correct == hits
     assert policy.detach().item() == pytest.approx(expected / len(samples), rel=1e-4)
+
+
+def test_labels_are_cached_beside_the_data_and_reused(tmp_path) -> None:
+    tasks = _tasks("blocksworld", blocksworld.generate(6, 41, min_blocks=3, max_blocks=5))
+    pairs = [Pair(str(i), t, bfs(t).plan) for i, t in enumerate(tasks)]
+    text = tasks[0].domain.text
+    first, stats = optimal_labels(pairs, workers=1, caches=[LabelCache(tmp_path, text)] * len(pairs))
+    assert stats["from_cache"] == 0 and (tmp_path / LabelCache.FILE).exists()
+    again, stats = optimal_labels(pairs, workers=1, caches=[LabelCache(tmp_path, text)] * len(pairs))
+    assert stats["from_cache"] == len(pairs) and stats["relabelled"] == len(pairs)
+    assert [(x.plan, x.choices) for x in again] == [(x.plan, x.choices) for x in first]
+    # another domain text, or a damaged file: searched again, not trusted
+    _, stats = optimal_labels(pairs, workers=1, caches=[LabelCache(tmp_path, text + " ")] * len(pairs))
+    assert stats["from_cache"] == 0
+    (tmp_path / LabelCache.FILE).write_text("{not json")
+    _, stats = optimal_labels(pairs, workers=1, caches=[LabelCache(tmp_path, text)] * len(pairs))
+    assert stats["from_cache"] == 0
+    # a search that ran out of time is reused for the same limit, searched again with a longer one
+    cache = LabelCache(tmp_path / "t", text)
+    _, stats = optimal_labels(pairs[:1], time_limit=1e-9, workers=1, caches=[cache])
+    assert stats["kept_teacher"] == 1
+    _, stats = optimal_labels(pairs[:1], time_limit=1e-9, workers=1, caches=[LabelCache(tmp_path / "t", text)])
+    assert stats["from_cache"] == 1 and stats["kept_teacher"] == 1
+    _, stats = optimal_labels(pairs[:1], time_limit=10, workers=1, caches=[LabelCache(tmp_path / "t", text)])
+    assert stats["from_cache"] == 0 and stats["relabelled"] == 1

@@ -28,7 +28,7 @@ from ..pairs import Pair, load_pairs
 from .checkpoint import load_relational, save_relational
 from .config import RelationalTrainConfig
 from .graph import ActionSet, Graph, TaskGraphs, Vocabulary, collate
-from .labels import LabelledPlan, optimal_labels, teacher_labels
+from .labels import LabelCache, LabelledPlan, optimal_labels, teacher_labels
 from .network import RelationalConfig, RelationalNet
 from .planner import RelationalPlanner
 
@@ -115,7 +115,7 @@ def train_step(net: RelationalNet, opt: torch.optim.Optimizer, batch: list[Sampl
 def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[dict]:
     torch.set_num_threads(cfg.threads or os.cpu_count() or 1)
     torch.manual_seed(cfg.seed)
-    train_pairs, val_pairs, domain = _load(cfg.data, cfg.eval_n)
+    train_pairs, val_pairs, domain, sources = _load(cfg.data, cfg.eval_n)
     if len(train_pairs) < cfg.schedule[0]:
         raise TeriyakiError(f"{cfg.data[0]}: {len(train_pairs)} training pairs, schedule starts at {cfg.schedule[0]}")
     schedule = [n for n in cfg.schedule if n <= len(train_pairs)]
@@ -127,7 +127,7 @@ def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[
         net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
     vocab = net.vocab
     t0 = time.perf_counter()
-    labels, val_labels, label_stats = _labels(cfg, train_pairs, val_pairs)
+    labels, val_labels, label_stats = _labels(cfg, train_pairs, val_pairs, sources)
     samples = samples_of(train_pairs, vocab, labels=labels)
     starts, k = [], 0  # stage n trains on the samples of the first n pairs
     for lab in labels:
@@ -160,26 +160,33 @@ def train_relational(cfg: RelationalTrainConfig, progress: bool = True) -> list[
     return rows
 
 
-def _labels(cfg: RelationalTrainConfig, train: list[Pair],
-            val: list[Pair]) -> tuple[list[LabelledPlan], list[LabelledPlan], dict]:
+def _labels(cfg: RelationalTrainConfig, train: list[Pair], val: list[Pair],
+            sources: dict[int, Path]) -> tuple[list[LabelledPlan], list[LabelledPlan], dict]:
     """The teacher's labels, or with `cfg.optimal_labels` every optimal action (validation too, so that its
-    action accuracy counts any optimal choice as right)."""
+    action accuracy counts any optimal choice as right), searched once per data set (`labels.LabelCache`)."""
     if not cfg.optimal_labels:
         return teacher_labels(train), teacher_labels(val), {"kind": "teacher"}
     t0 = time.perf_counter()
-    labels, stats = optimal_labels(train, cfg.label_time_limit, cfg.threads)
-    val_labels, _ = optimal_labels(val, cfg.label_time_limit, cfg.threads)
+    caches = {d: LabelCache(d, train[0].task.domain.text) for d in set(sources.values())}
+
+    def of(pairs: list[Pair]) -> list[LabelCache]:
+        return [caches[sources[id(p)]] for p in pairs]
+
+    labels, stats = optimal_labels(train, cfg.label_time_limit, cfg.threads, of(train))
+    val_labels, _ = optimal_labels(val, cfg.label_time_limit, cfg.threads, of(val))
     stats = {"kind": "optimal", **stats, "seconds": round(time.perf_counter() - t0, 1)}
     print("relational labels: " + ", ".join(f"{k}={v}" for k, v in stats.items()), file=sys.stderr)
     return labels, val_labels, stats
 
 
-def _load(data: list[Path], eval_n: int) -> tuple[list[Pair], list[Pair], object]:
-    """Training pairs of every data set, interleaved (so every stage sees each), and validation pairs."""
-    trains, vals, domain = [], [], None
+def _load(data: list[Path], eval_n: int) -> tuple[list[Pair], list[Pair], object, dict[int, Path]]:
+    """Training pairs of every data set, interleaved (so every stage sees each), validation pairs, and the
+    data set of each pair (by the pair's id())."""
+    trains, vals, domain, sources = [], [], None, {}
     for d in data:
         tr, _ = load_pairs(d, "train")
         va, _ = load_pairs(d, "validation", limit=max(1, eval_n // len(data)))
+        sources.update({id(p): Path(d) for p in (*tr, *va)})
         dom = tr[0].task.domain if tr else None
         if domain is None:
             domain = dom
@@ -191,7 +198,7 @@ def _load(data: list[Path], eval_n: int) -> tuple[list[Pair], list[Pair], object
     if domain is None:
         raise TeriyakiError(f"{data[0]}: no training pairs")
     merged = [p for group in zip_longest(*trains) for p in group if p is not None]
-    return merged, vals, domain
+    return merged, vals, domain, sources
 
 
 def _train_stage(net: RelationalNet, opt: torch.optim.Optimizer, samples: list[Sample], cfg: RelationalTrainConfig,
