@@ -137,14 +137,21 @@ def bench(args: argparse.Namespace) -> None:
                 gave_up.add(planner)
             print(json.dumps({"domain": domain_spec, "size": size, "planner": planner,
                               **{k: v for k, v in entry[planner].items() if k != "outcomes"}}), flush=True)
-            atomic_write_json(RESULTS, results)
+            _save(domain_spec, table)
         for ref, key in (("bfs", "steps_over_optimal"), ("lama-first", "steps_over_lama-first"),
                          ("gbfs", "steps_over_gbfs")):
             for r in entry.values():
                 if ref in entry:
                     r[key] = ratio(r["outcomes"], entry[ref]["outcomes"])
-        atomic_write_json(RESULTS, results)
+        _save(domain_spec, table)
     render()
+
+
+def _save(domain_spec: str, table: dict) -> None:
+    """This domain's table into the JSON as it is now on disk (a run for another domain may be writing it too)."""
+    results = json.loads(RESULTS.read_text()) if RESULTS.exists() else {}
+    results[domain_spec] = table
+    atomic_write_json(RESULTS, results)
 
 
 COLS = [("planner", None), ("valid %", "valid_pct"), ("goal w/o fallback %", "no_fallback_pct"),

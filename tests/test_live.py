@@ -33,10 +33,10 @@ class Events(list):
                 self.changed.wait(0.1)
 
 
-@pytest.mark.parametrize("links", [4, 6])
-def test_episode_then_a_disturbance_then_a_goal(links: int) -> None:
+@pytest.mark.parametrize("domain,links", [("joint_bar_macro", 4), ("joint_bar_macro", 6), ("joint_bar_no_macro", 5)])
+def test_episode_then_a_disturbance_then_a_goal(domain: str, links: int) -> None:
     events = Events()
-    session = LiveSession(Registry(), events, speed=50.0, seed=7, links=links)
+    session = LiveSession(Registry(), events, domain=domain, speed=50.0, seed=7, links=links)
     try:
         session.start()
         layout = events.wait_for(lambda e: e["type"] == "layout")

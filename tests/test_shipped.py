@@ -67,23 +67,26 @@ def test_shipped_blocksworld_model_plans_any_number_of_blocks() -> None:
     assert greedy >= 2  # the policy itself, not the search or the fallback, does the planning
 
 
-def test_joint_bar_builtin_routes_other_sizes_to_the_relational_model(reference, tmp_path) -> None:
+@pytest.mark.parametrize("domain_name,links", [("joint_bar_macro", 6), ("joint_bar_no_macro", 5)])
+def test_joint_bar_builtin_routes_other_sizes_to_the_relational_model(reference, tmp_path, domain_name: str,
+                                                                      links: int) -> None:
     from teriyaki.domains import joint_bar
     from teriyaki.model.relational import RelationalPlanner
     from teriyaki.model.shipped import RoutingPlanner
 
-    domain = resolve_domain("joint_bar_macro")
-    planner = load_planner("joint_bar_macro", domain)
+    domain = resolve_domain(domain_name)
+    planner = load_planner(domain_name, domain)
     assert isinstance(planner, RoutingPlanner)
     four = Task.from_files(domain, sorted(PROBLEMS.glob("*.pddl"))[0])
     assert planner.choose(four) is planner.sequence  # the paper's size: the sequence model, as before
-    problem = tmp_path / "six_links.pddl"
-    problem.write_text(joint_bar.generate_texts(1, 3, links=6)[0])
-    six = Task.from_files(domain, problem)
-    assert isinstance(planner.choose(six), RelationalPlanner)
-    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan", "joint_bar_macro", str(problem), "--json"],
+    problem = tmp_path / f"{links}_links.pddl"
+    problem.write_text(joint_bar.generate_texts(1, 3, links=links)[0])
+    bigger = Task.from_files(domain, problem)
+    assert isinstance(planner.choose(bigger), RelationalPlanner)
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan", domain_name, str(problem), "--json"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     lines = r.stdout.strip().splitlines()
     summary = json.loads(lines[-1])
-    assert summary["reached_goal"] and validate(six, parse_plan("\n".join(lines[:-1]))).valid
+    assert summary["reached_goal"] and validate(bigger, parse_plan("\n".join(lines[:-1]))).valid
+    assert summary["fallback_actions"] == 0  # the relational model planned it, not the symbolic fallback
