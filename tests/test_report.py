@@ -39,11 +39,17 @@ def test_report_table_and_figures(reference: Path, tmp_path: Path) -> None:
     assert len(saved["outcomes"]["joint_bar_macro"]["bfs"]) == 3
 
 
-def test_a_row_without_a_model_is_said_not_silently_dropped(reference: Path, tmp_path: Path) -> None:
-    r = cli("report", "--problems", str(reference / "test" / "problems"), "--out", str(tmp_path), "--limit", "1",
-            "--domain", "joint_bar_no_macro", "--planner", "relational", "bfs", "--quiet")
-    assert r.returncode == 0, r.stderr
-    assert "No relational row: no such model for this domain." in (tmp_path / "results.md").read_text()
+def test_a_row_without_a_model_is_said_not_silently_dropped(reference: Path, tmp_path: Path, monkeypatch) -> None:
+    import teriyaki.model.shipped as shipped
+    from teriyaki.eval.config import ReportConfig
+    from teriyaki.eval.report import run_planners, write_report
+
+    monkeypatch.setattr(shipped, "shipped_relational", lambda name: None)  # a domain with no relational model
+    cfg = ReportConfig(problems=reference / "test" / "problems", out=tmp_path, planners=("relational", "bfs"),
+                       domains=("joint_bar_no_macro",), limit=1)
+    write_report(cfg, run_planners(cfg, progress=False))
+    md = (tmp_path / "results.md").read_text()
+    assert "No relational row: no such model for this domain." in md and LABELS["bfs"] in md
 
 
 def test_every_report_row_names_its_setting() -> None:
