@@ -3,8 +3,9 @@
     python benchmarks/policy_scale.py [--domains ...] [--tasks easy/p01 medium/p01 hard/p01] [--steps 20]
 
 Per task: the committed domain knowledge (numpy forward pass, one thread), the first `--steps` greedy steps
-from the initial state, each timed from the state to the chosen action (applicable actions, graph encoding,
-forward pass, choice); the median and the largest. Writes reports/policy_scale.json and prints a table.
+from the initial state, each timed from the state to the chosen action (`RelationalPlanner.choose`: applicable
+actions, graph encoding, forward pass, the best action with an unvisited successor); the median and the
+largest. Writes reports/policy_scale.json and prints a table.
 """
 
 from __future__ import annotations
@@ -34,13 +35,14 @@ def step_times(domain: str, task_name: str, steps: int) -> dict:
     graphs = planner.graphs(task)
     state, visited, times, applicable = task.init, {task.init}, [], []
     for _ in range(steps):
-        t0 = time.perf_counter()
-        options = [a for a in task.applicable_actions(state) if task.apply(state, a) not in visited]
-        if not options or task.is_goal(state):
+        if task.is_goal(state):
             break
-        action = options[int(planner.action_scores(graphs, state, options).argmax())]
+        t0 = time.perf_counter()
+        action = planner.choose(graphs, state, visited)
+        if action is None:
+            break
         times.append(time.perf_counter() - t0)
-        applicable.append(len(options))
+        applicable.append(len(task.applicable_actions(state)))
         state = task.apply(state, action)
         visited.add(state)
     atoms = sum(len(codes) for codes, _ in graphs.encode(task.init).atoms.values())

@@ -48,3 +48,124 @@ def test_plan_task_never_imports_torch(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     lines = [json.loads(x) for x in r.stdout.splitlines() if x.startswith("{")]
     assert lines[0] == {"torch": False} and lines[1]["solved"] and lines[1]["greedy"]
+
+
+def _reference_encode(g, state: int) -> list:
+    """The encoder as it was written before it was vectorised: a walk over the state's atoms in Python."""
+    from teriyaki.model.relational.graph import ACHIEVED, STATE, UNACHIEVED, VIOLATED, _closure
+    from teriyaki.pddl import atom_ids
+
+    code = g.vocab.code_index
+    atoms = list(g.static)
+    true_closure: dict[str, list] = {p: [] for p in g.fluent_closures}
+    for i in atom_ids(state):
+        pred, args = g._atom(i)
+        colour = ACHIEVED if i in g.goal_pos else VIOLATED if i in g.goal_neg else STATE
+        atoms.append((code[(pred, colour)], args))
+        if pred in true_closure:
+            true_closure[pred].append(args)
+    for i, (pred, args) in g.goal_pos.items():
+        if not state >> i & 1:
+            atoms.append((code[(pred, UNACHIEVED)], args))
+    for p, edges in true_closure.items():
+        now, goal = _closure(edges) or set(), g._goal_closures[p]
+        atoms += [(code[(p + "+", ACHIEVED if e in goal else STATE)], e) for e in now]
+        atoms += [(code[(p + "+", UNACHIEVED)], e) for e in goal - now]
+    return sorted((c, tuple(a)) for c, a in atoms)
+
+
+def _atoms_of(graph) -> list:
+    rows = [(int(c), ()) for c in graph.nullary]
+    for codes, args in graph.atoms.values():
+        rows += [(int(c), tuple(int(x) for x in a)) for c, a in zip(codes, args)]
+    return sorted(rows)
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_vectorised_encoding_equals_the_walk(domain: str) -> None:
+    """The array encoder gives the same atoms (codes, colours, closures, arguments) as the per-atom walk."""
+    task = ipc_task(domain)
+    net, _ = load_numpy_relational(DK / f"{domain}.dk")
+    graphs = RelationalPlanner(net).graphs(task)
+    for s in random_states(task, 12, seed=3):
+        assert _atoms_of(graphs.encode(s)) == _reference_encode(graphs, s)
+
+
+def test_closure_codes_match_the_walk_and_reject_cycles() -> None:
+    from teriyaki.model.relational.graph import _closure, _closure_codes
+
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        n = int(rng.integers(2, 40))
+        edges = {(int(a), int(b)) for a, b in rng.integers(0, n, size=(int(rng.integers(1, 30)), 2)) if a < b}
+        if not edges:
+            continue
+        arr = np.array(sorted(edges), dtype=np.int64)
+        want = sorted(a * n + b for a, b in _closure(sorted(edges)))
+        assert _closure_codes(arr, n).tolist() == want
+    assert _closure_codes(np.array([[0, 1], [1, 2], [2, 0]]), 3).tolist() == []  # a ring: no closure
+
+
+@pytest.mark.parametrize("domain", ["blocksworld", "rovers", "sokoban", "transport"])
+def test_compiled_message_layer_equals_numpy(domain: str) -> None:
+    """`_mpcore` (C gathers and scatter-max) gives the numpy path's embeddings and scores bit for bit."""
+    from teriyaki.model.relational import numpy_net
+    from teriyaki.model.relational.graph import collate
+
+    if numpy_net._mpcore is None:
+        pytest.skip("the message-layer kernel was not built (no C compiler at install time)")
+    task = ipc_task(domain)
+    net, _ = load_numpy_relational(DK / f"{domain}.dk")
+    graphs = RelationalPlanner(net).graphs(task)
+    for s in random_states(task, 6, seed=11):
+        actions = task.applicable_actions(s)
+        if not actions:
+            continue
+        b = collate([graphs.encode(s), graphs.encode(task.init)], [graphs.actions(actions), graphs.actions([])])
+        out = {}
+        for compiled in (False, True):
+            net.use_compiled = compiled
+            h, ctx = net.embed(b)
+            out[compiled] = (h, net.action_scores(b, h, ctx), net.values(b, h, ctx))
+        for x, y in zip(out[False], out[True]):
+            assert np.array_equal(x, y)
+
+
+def test_message_kernel_checks_its_indices() -> None:
+    from teriyaki.model.relational import numpy_net
+
+    if numpy_net._mpcore is None:
+        pytest.skip("the message-layer kernel was not built")
+    x = np.empty((2, 4), np.float32)
+    table, hw = np.ones((3, 4), np.float32), np.ones((5, 4), np.float32)
+    with pytest.raises(IndexError):
+        numpy_net._mpcore.gather_relu(x, table, np.array([0, 3]), (hw,), np.array([[0], [1]]), 4)
+    with pytest.raises(IndexError):
+        numpy_net._mpcore.scatter_max(np.zeros((2, 4), np.float32), x, np.zeros(4, np.float32),
+                                      np.array([[0], [2]]), 1, 4)
+
+
+@pytest.mark.parametrize("domain", ["blocksworld", "childsnack", "spanner"])
+def test_choose_is_the_argmax_over_unvisited_successors(domain: str) -> None:
+    """`choose` scores every applicable action but applies only as many as it needs: the argmax over the actions
+    whose successor is unvisited (the greedy step as it was written before)."""
+    task = ipc_task(domain)
+    net, _ = load_numpy_relational(DK / f"{domain}.dk")
+    planner = RelationalPlanner(net)
+    graphs = planner.graphs(task)
+    rng = np.random.default_rng(5)
+    for s in random_states(task, 10, seed=5):
+        actions = task.applicable_actions(s)
+        successors = [task.apply(s, a) for a in actions]
+        visited = {s, *(t for t in successors if rng.random() < 0.6)}
+        options = [a for a, t in zip(actions, successors) if t not in visited]
+        got = planner.choose(graphs, s, visited)
+        if not options:
+            assert got is None
+            continue
+        scores = planner.action_scores(graphs, s, options)
+        # the argmax, up to ties between symmetric actions (equal scores but for float rounding: a batch of
+        # another size may round the last bit otherwise)
+        assert got in options and scores[options.index(got)] >= scores.max() - 1e-5
+    assert planner.choose(graphs, task.init, {task.init, *(task.apply(task.init, a)
+                                                            for a in task.applicable_actions(task.init))}) is None

@@ -48,8 +48,9 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
     user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
     state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2, ... and the last one
-    counts for quality; the first one for the agile score). With a fallback, the greedy policy takes steps for at
-    most `policy_share` of the time left after loading; the search and the fallback go on from its last state."""
+    counts for quality; the first one for the agile score). With a fallback, the greedy policy takes steps for
+    `policy_share` of the time left after loading, and beyond it only while its pace on the goal atoms says it will
+    reach the goal in time; the search and the fallback go on from its last state."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up

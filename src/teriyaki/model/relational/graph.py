@@ -119,6 +119,8 @@ class TaskGraphs:
         self.fluent_closures = [p for p in vocab.closures if p not in task.static_predicates]
         self._goal_closures = {p: _closure([a for q, a in self.goal_pos.values() if q == p]) or set()
                                for p in self.fluent_closures}
+        self._atom_tables: _AtomTables | None = None
+        self._action_args: dict[int, tuple[int, ...]] = {}
 
     def _atom(self, i: int) -> tuple[str, tuple[int, ...]]:
         hit = self._atom_args.get(i)
@@ -127,46 +129,103 @@ class TaskGraphs:
             hit = self._atom_args[i] = (pred, tuple(self.obj_index[a] for a in args))
         return hit
 
+    def _tables(self) -> _AtomTables:
+        """Per-atom arrays (built on the first encode): a state is then encoded by gathers, not a Python loop
+        over its atoms (blocksworld hard p07: 13 ms -> see docs/hard_sizes.md)."""
+        if self._atom_tables is None:
+            self._atom_tables = _AtomTables(self)
+        return self._atom_tables
+
     def encode(self, state: int) -> Graph:
-        code = self.vocab.code_index
-        atoms: list[tuple[int, tuple[int, ...]]] = list(self.static)
-        true_closure: dict[str, list[tuple[int, ...]]] = {p: [] for p in self.fluent_closures}
-        for i in atom_ids(state):
-            pred, args = self._atom(i)
-            colour = ACHIEVED if i in self.goal_pos else VIOLATED if i in self.goal_neg else STATE
-            atoms.append((code[(pred, colour)], args))
-            if pred in true_closure:
-                true_closure[pred].append(args)
-        for i, (pred, args) in self.goal_pos.items():
-            if not state >> i & 1:
-                atoms.append((code[(pred, UNACHIEVED)], args))
-        for p, edges in true_closure.items():
-            now = _closure(edges) or set()
-            goal = self._goal_closures[p]
-            atoms += [(code[(p + "+", ACHIEVED if e in goal else STATE)], e) for e in now]
-            atoms += [(code[(p + "+", UNACHIEVED)], e) for e in goal - now]
-        by_arity: dict[int, tuple[list[int], list[tuple[int, ...]]]] = {}
-        nullary = []
-        for c, args in atoms:
-            if not args:
-                nullary.append(c)
+        t = self._tables()
+        bits = np.unpackbits(np.frombuffer(state.to_bytes(t.nbytes, "little"), dtype=np.uint8),
+                             bitorder="little")[:t.n]
+        ids = np.flatnonzero(bits)
+        if len(ids) and t.arity[ids].min() < 0:
+            raise TeriyakiError(f"{self.task.problem.file}: a true atom names an object unknown to the task")
+        missing = t.goal_ids[bits[t.goal_ids] == 0]
+        parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {}
+        for k, (codes, args) in t.static.items():
+            parts.setdefault(k, []).append((codes, args))
+        for k in t.arities:
+            true_k, goal_k = ids[t.arity[ids] == k], missing[t.arity[missing] == k]
+            parts.setdefault(k, []).append((t.code_true[true_k], t.args[true_k, :k]))
+            parts[k].append((t.code_unachieved[goal_k], t.args[goal_k, :k]))
+        for p, (pred, codes) in t.closures.items():
+            edges = t.args[ids[t.pred[ids] == pred], :2]
+            now = _closure_codes(edges, len(self.types))
+            achieved = np.isin(now, t.goal_closure[p])
+            pair = np.concatenate((now, np.setdiff1d(t.goal_closure[p], now)))
+            colour = np.concatenate((np.where(achieved, ACHIEVED, STATE),
+                                     np.full(len(pair) - len(now), UNACHIEVED)))
+            args = np.stack((pair // len(self.types), pair % len(self.types)), axis=1)
+            parts.setdefault(2, []).append((codes[colour], args))
+        atoms = {}
+        for k in sorted(parts):
+            codes = np.concatenate([c for c, _ in parts[k]]).astype(np.int64)
+            if not len(codes):
                 continue
-            codes, arg_rows = by_arity.setdefault(len(args), ([], []))
-            codes.append(c)
-            arg_rows.append(args)
-        return Graph(self.types, {k: (np.array(c, dtype=np.int64), np.array(a, dtype=np.int64))
-                                  for k, (c, a) in sorted(by_arity.items())},
-                     np.array(nullary, dtype=np.int64))
+            atoms[k] = (codes, np.concatenate([a.reshape(-1, k) for _, a in parts[k]]).astype(np.int64))
+        nullary = np.concatenate((t.static_nullary, t.code_true[ids[t.arity[ids] == 0]],
+                                  t.code_unachieved[missing[t.arity[missing] == 0]])).astype(np.int64)
+        return Graph(self.types, atoms, nullary)
 
     def actions(self, actions: list[GroundAction]) -> ActionSet:
         groups: dict[str, tuple[list[int], list[tuple[int, ...]]]] = {}
+        cache = self._action_args  # per action id: the same actions come back state after state
         for pos, a in enumerate(actions):
             positions, rows = groups.setdefault(a.name, ([], []))
             positions.append(pos)
-            rows.append(tuple(self.obj_index[o] for o in a.args))
+            row = cache.get(a.id)
+            if row is None:
+                row = cache[a.id] = tuple(self.obj_index[o] for o in a.args)
+            rows.append(row)
         return ActionSet({name: (np.array(p, dtype=np.int64),
                                  np.array(r, dtype=np.int64).reshape(len(p), -1))
                           for name, (p, r) in groups.items()}, len(actions))
+
+
+class _AtomTables:
+    """A task's atoms as arrays indexed by atom id: arity, predicate, the code it has when true (achieved,
+    violated or plain state) and when an unachieved goal, its argument objects; the static atoms grouped by
+    arity; for each fluent closure, its codes by colour and the goal's closure as pair codes."""
+
+    def __init__(self, g: TaskGraphs) -> None:
+        task, code = g.task, g.vocab.code_index
+        self.n = len(task.atoms)
+        self.nbytes = (self.n + 7) // 8
+        preds = {p: i for i, p in enumerate(g.vocab.predicates)}
+        width = max([len(a) - 1 for a in task.atoms] + [2])
+        self.arity = np.full(self.n, -1, dtype=np.int64)
+        self.pred = np.full(self.n, -1, dtype=np.int64)
+        self.code_true = np.zeros(self.n, dtype=np.int64)
+        self.code_unachieved = np.zeros(self.n, dtype=np.int64)
+        self.args = np.zeros((self.n, width), dtype=np.int64)
+        for i, (pred, *names) in enumerate(task.atoms):
+            if not all(o in g.obj_index for o in names):
+                continue  # never true in a state the engine makes; encode() says so if it is
+            colour = ACHIEVED if i in g.goal_pos else VIOLATED if i in g.goal_neg else STATE
+            self.arity[i], self.pred[i] = len(names), preds[pred]
+            self.code_true[i], self.code_unachieved[i] = code[(pred, colour)], code[(pred, UNACHIEVED)]
+            self.args[i, :len(names)] = [g.obj_index[o] for o in names]
+        self.arities = sorted({int(k) for k in self.arity if k > 0})
+        self.goal_ids = np.array(sorted(g.goal_pos), dtype=np.int64)
+        by_arity: dict[int, tuple[list[int], list[tuple[int, ...]]]] = {}
+        nullary = []
+        for c, args in g.static:
+            if not args:
+                nullary.append(c)
+                continue
+            codes, rows = by_arity.setdefault(len(args), ([], []))
+            codes.append(c)
+            rows.append(args)
+        self.static = {k: (np.array(c, dtype=np.int64), np.array(r, dtype=np.int64)) for k, (c, r) in by_arity.items()}
+        self.static_nullary = np.array(nullary, dtype=np.int64)
+        n_obj = len(g.types)
+        self.closures = {p: (preds[p], np.array([code[(p + "+", c)] for c in range(len(COLOURS))], dtype=np.int64))
+                         for p in g.fluent_closures}
+        self.goal_closure = {p: np.array(sorted(a * n_obj + b for a, b in g._goal_closures[p]), dtype=np.int64)
+                             for p in g.fluent_closures}
 
 
 @dataclass
@@ -236,3 +295,27 @@ def _closure(edges: list[tuple[int, ...]]) -> set[tuple[int, int]] | None:
             stack.extend(succ.get(x, ()))
     return out
 
+
+
+def _closure_codes(edges: np.ndarray, n: int) -> np.ndarray:
+    """The transitive closure of the relation `edges` ((E, 2) object indices) as sorted pair codes a * n + b;
+    empty if it has a cycle (as `_closure`'s None). Boolean matrix squaring over the objects that occur, a few
+    BLAS products instead of a walk per object in Python (blocksworld: towers of a hundred blocks)."""
+    if not len(edges):
+        return np.zeros(0, dtype=np.int64)
+    nodes, local = np.unique(edges, return_inverse=True)
+    local = local.reshape(-1, 2)
+    if len(nodes) > 1500:  # a matrix product per doubling would cost more than the walk
+        closure = _closure([tuple(e) for e in edges.tolist()])
+        return np.array(sorted(a * n + b for a, b in closure or ()), dtype=np.int64)
+    m = np.zeros((len(nodes), len(nodes)), dtype=np.float32)
+    m[local[:, 0], local[:, 1]] = 1.0
+    while True:
+        nxt = np.minimum(m + m @ m, 1.0)
+        if np.array_equal(nxt, m):
+            break
+        m = nxt
+    if m.diagonal().any():
+        return np.zeros(0, dtype=np.int64)
+    a, b = np.nonzero(m)
+    return nodes[a] * n + nodes[b]

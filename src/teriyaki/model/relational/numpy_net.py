@@ -18,6 +18,11 @@ from ...pddl import TeriyakiError
 from ...planners.base import PlannerCancelled, current_token
 from .graph import Batch, Vocabulary
 
+try:  # the message layer's gathers and max in C (built by setup.py where a C compiler is present)
+    from . import _mpcore
+except ImportError:  # the numpy path below: same results, ~3x slower per greedy step on hard tasks
+    _mpcore = None
+
 
 def _layer_norm(x: np.ndarray, w: np.ndarray, b: np.ndarray) -> np.ndarray:
     mu = x.mean(-1, keepdims=True)
@@ -36,15 +41,26 @@ class _MLP:
         return np.maximum(x @ self.w1 + self.b1, 0.0) @ self.w2 + self.b2
 
 
+class _SegmentMax:
+    """Row-wise max of values per segment id (0..n-1), rows of segments with no value `fill`; the sort of the
+    segment ids is done once, since the targets of the messages stay the same over all iterations."""
+
+    def __init__(self, segment: np.ndarray, n: int, fill: float) -> None:
+        self.n, self.fill = n, fill
+        self.order = np.argsort(segment, kind="stable")
+        seg = segment[self.order]
+        self.starts = np.flatnonzero(np.r_[True, seg[1:] != seg[:-1]]) if len(seg) else seg
+        self.rows = seg[self.starts] if len(seg) else seg
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        out = np.full((self.n, values.shape[1]), self.fill, dtype=np.float32)
+        if len(self.order):
+            out[self.rows] = np.maximum.reduceat(values[self.order], self.starts, axis=0)
+        return out
+
+
 def _segment_max(values: np.ndarray, segment: np.ndarray, n: int, fill: float) -> np.ndarray:
-    """Row-wise max of `values` per segment id (0..n-1); rows of segments with no value are `fill`."""
-    out = np.full((n, values.shape[1]), fill, dtype=np.float32)
-    if len(segment):
-        order = np.argsort(segment, kind="stable")
-        seg = segment[order]
-        starts = np.flatnonzero(np.r_[True, seg[1:] != seg[:-1]])
-        out[seg[starts]] = np.maximum.reduceat(values[order], starts, axis=0)
-    return out
+    return _SegmentMax(segment, n, fill)(values)
 
 
 class NumpyRelationalNet:
@@ -52,6 +68,7 @@ class NumpyRelationalNet:
 
     def __init__(self, vocab: Vocabulary, hidden: int, iterations: int, weights: dict[str, np.ndarray]) -> None:
         self.vocab, self.hidden, self.iterations = vocab, hidden, iterations
+        self.use_compiled = True  # the C message layer where it was built (tests set False: the numpy path)
         w = {k: v.astype(np.float32) for k, v in weights.items()}
         self.type_emb, self.code_emb = w["type_emb.weight"], w["code_emb.weight"]
         self.messages = {int(k.split(".")[1]): _MLP(w, f"messages.{k.split('.')[1]}") for k in w
@@ -74,25 +91,49 @@ class NumpyRelationalNet:
         inputs = []
         for k, (codes, args) in b.atoms.items():
             mlp = self.messages[k]
-            code_share = (self.code_emb @ mlp.w1[:d] + mlp.b1)[codes]
-            inputs.append((k, code_share, args, [mlp.w1[d * (j + 1):d * (j + 2)] for j in range(k)], mlp))
-        targets = np.concatenate([a.reshape(-1) for _, _, a, _, _ in inputs]) if inputs else np.zeros(0, np.int64)
+            table = self.code_emb @ mlp.w1[:d] + mlp.b1
+            shares = [mlp.w1[d * (j + 1):d * (j + 2)] for j in range(k)]
+            inputs.append((k, table, np.ascontiguousarray(codes, dtype=np.int64),
+                           np.ascontiguousarray(args, dtype=np.int64), shares, mlp))
+        compiled = _mpcore is not None and self.use_compiled
+        buffers: dict = {}
+        if not compiled:
+            targets = np.concatenate([a.reshape(-1) for *_, a, _, _ in inputs]) if inputs else np.zeros(0, np.int64)
+            segment_max = _SegmentMax(targets, len(h), 0.0)
         token = current_token()  # a plan stream's cancel: one pass over a large graph takes ~0.1 s
         for _ in range(self.iterations):
             if token is not None and token.is_set():
                 raise PlannerCancelled("cancelled")
-            msgs = []
-            for _k, code_share, args, shares, mlp in inputs:
-                x = code_share.copy()
-                for j, wj in enumerate(shares):
-                    x += (h @ wj)[args[:, j]]
-                msgs.append((np.maximum(x, 0.0) @ mlp.w2 + mlp.b2).reshape(-1, d))
-            # torch's scatter_reduce(amax, include_self=False) into zeros: objects without a message keep 0
-            agg = _segment_max(np.concatenate(msgs) if msgs else np.zeros((0, d), np.float32), targets, len(h), 0.0)
+            agg = self._messages_compiled(h, inputs, buffers) if compiled else segment_max(self._messages(h, inputs))
             h = _layer_norm(h + self.update(np.concatenate((h, agg, nullary_per_object), axis=1)), self.norm_w,
                             self.norm_b).astype(np.float32)
         pooled = np.maximum(_segment_max(h, b.graph_of_object, b.n_graphs, -1e4), -1e4)
         return h, np.concatenate((pooled, nullary), axis=1)
+
+    def _messages(self, h: np.ndarray, inputs: list) -> np.ndarray:
+        """Every atom's message to each of its arguments, in the order of `targets` (numpy path)."""
+        msgs = []
+        for _k, table, codes, args, shares, mlp in inputs:
+            x = table[codes]
+            for j, wj in enumerate(shares):
+                x += (h @ wj)[args[:, j]]
+            msgs.append((np.maximum(x, 0.0) @ mlp.w2 + mlp.b2).reshape(-1, self.hidden))
+        return np.concatenate(msgs) if msgs else np.zeros((0, self.hidden), np.float32)
+
+    def _messages_compiled(self, h: np.ndarray, inputs: list, buffers: dict) -> np.ndarray:
+        """The same messages max-aggregated per object by `_mpcore` (the product by w2 stays in BLAS). The
+        buffers live across iterations: fresh arrays of atoms x 128 floats cost more in page faults than the
+        gather itself (blocksworld hard p07: 3 ms against 0.4 ms per pass)."""
+        agg = np.full((len(h), self.hidden), -np.inf, dtype=np.float32)
+        for k, table, codes, args, shares, mlp in inputs:
+            if k not in buffers:
+                buffers[k] = (np.empty((len(codes), table.shape[1]), dtype=np.float32),
+                              np.empty((len(codes), mlp.w2.shape[1]), dtype=np.float32))
+            x, m = buffers[k]
+            _mpcore.gather_relu(x, table, codes, tuple(h @ wj for wj in shares), args, table.shape[1])
+            _mpcore.scatter_max(agg, np.matmul(x, mlp.w2, out=m), mlp.b2, args, k, self.hidden)
+        agg[np.isneginf(agg)] = 0.0  # torch's scatter_reduce(amax, include_self=False) into zeros: no message -> 0
+        return agg
 
     def action_scores(self, b: Batch, h: np.ndarray, context: np.ndarray) -> np.ndarray:
         scores = np.zeros(b.n_actions, dtype=np.float32)

@@ -17,6 +17,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ...pddl import DomainModel, GroundAction, Task, TeriyakiError
 from ...planners.base import current_token
 from ..base import Planner, PlanStream, PlanSummary
@@ -45,6 +47,7 @@ class RelationalStream(PlanStream):
         t0 = time.perf_counter()
         graphs = p.graphs(task)
         visited = {self.state}
+        start_goals = _unachieved(task, self.state)
         max_steps = p.max_steps if p.max_steps is not None else 5 * len(task.objects) + 20
         try:
             while True:
@@ -60,15 +63,14 @@ class RelationalStream(PlanStream):
                 if p.deadline is not None and time.perf_counter() > p.deadline:
                     s.stop_reason = "time-limit"
                     break
-                if p.policy_deadline is not None and time.perf_counter() > p.policy_deadline:
+                if p.policy_deadline is not None and time.perf_counter() > p.policy_deadline \
+                        and not self._on_course(task, start_goals, t0):
                     s.stop_reason = "policy-time"  # the search and the fallback go on from here
                     break
-                options = [a for a in task.applicable_actions(self.state) if task.apply(self.state, a) not in visited]
-                if not options:
+                action = p.choose(graphs, self.state, visited)
+                if action is None:
                     s.stop_reason = "stalled"
                     break
-                scores = p.action_scores(graphs, self.state, options)
-                action = options[int(scores.argmax())]
                 s.model_actions += 1
                 yield self._emit(action, t0)
                 visited.add(self.state)
@@ -88,6 +90,24 @@ class RelationalStream(PlanStream):
                 yield from self._fallback(t0, limit)
         finally:
             s.total_s = time.perf_counter() - t0
+
+
+    def _on_course(self, task: Task, start_goals: int, t0: float) -> bool:
+        """Past its share of the time, the policy goes on while the pace at which it has achieved goal atoms says
+        it will reach the goal before the deadline (with a quarter to spare): on the hard IPC tasks the greedy
+        policy solves in 900-1,600 steps (blocksworld, ferry), the search that would take over from it rarely
+        ends, and stopping it at half the time lost those tasks."""
+        deadline = self.planner.deadline
+        left, done = _unachieved(task, self.state), start_goals - _unachieved(task, self.state)
+        if deadline is None or done <= 0:
+            return False
+        now = time.perf_counter()
+        return now + 1.25 * (now - t0) * left / done < deadline
+
+
+def _unachieved(task: Task, state: int) -> int:
+    """How many positive goal atoms `state` lacks."""
+    return (task.goal.pos & ~state).bit_count()
 
 
 class RelationalPlanner(Planner):
@@ -110,8 +130,9 @@ class RelationalPlanner(Planner):
         self.fallback_time_limit = fallback_time_limit
         self.tag = tag
         self.deadline = deadline  # time.perf_counter() value after which no phase starts or goes on
-        # after which the greedy policy takes no more steps (plan-task: a policy whose steps cost ~0.6 s on a
-        # hard task must leave time for the search that continues from where it stopped)
+        # after which the greedy policy goes on only while it is on course to reach the goal before `deadline`
+        # (plan-task: a policy whose steps cost ~0.6 s on a hard task must leave time for the search that
+        # continues from where it stopped)
         self.policy_deadline: float | None = None
         self._graphs: dict[int, TaskGraphs] = {}
 
@@ -151,6 +172,23 @@ class RelationalPlanner(Planner):
         with _inference(self.net):
             h, ctx = self.net.embed(b)
             return self.net.action_scores(b, h, ctx)
+
+    def choose(self, graphs: TaskGraphs, state: int, visited: set[int]) -> GroundAction | None:
+        """The best-scored applicable action whose successor is not in `visited` (None if there is none): the
+        argmax over the unvisited successors, found by applying actions in score order rather than applying
+        every action first (childsnack hard: 207,668 applicable actions, one or two successors needed)."""
+        task = graphs.task
+        actions = task.applicable_actions(state)
+        if not actions:
+            return None
+        scores = np.asarray(self.action_scores(graphs, state, actions), dtype=np.float32)
+        best = int(scores.argmax())
+        if task.apply(state, actions[best]) not in visited:
+            return actions[best]
+        for i in np.argsort(-scores, kind="stable"):  # ties: the earlier action, as argmax over a filtered list
+            if task.apply(state, actions[i]) not in visited:
+                return actions[i]
+        return None
 
     def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64,
                      max_atoms: int = 200_000, deadline: float | None = None) -> list[float] | None:
