@@ -153,9 +153,9 @@ class TaskGraphs:
             parts[k].append((t.code_unachieved[goal_k], t.args[goal_k, :k]))
         for p, (pred, codes) in t.closures.items():
             edges = t.args[ids[t.pred[ids] == pred], :2]
-            now = _closure_codes(edges, len(self.types))
-            achieved = np.isin(now, t.goal_closure[p])
-            pair = np.concatenate((now, np.setdiff1d(t.goal_closure[p], now)))
+            now, goal = _closure_codes(edges, len(self.types)), t.goal_closure[p]
+            achieved = _member(now, goal)
+            pair = np.concatenate((now, goal[~_member(goal, now)]))
             colour = np.concatenate((np.where(achieved, ACHIEVED, STATE),
                                      np.full(len(pair) - len(now), UNACHIEVED)))
             args = np.stack((pair // len(self.types), pair % len(self.types)), axis=1)
@@ -303,8 +303,9 @@ def _closure_codes(edges: np.ndarray, n: int) -> np.ndarray:
     BLAS products instead of a walk per object in Python (blocksworld: towers of a hundred blocks)."""
     if not len(edges):
         return np.zeros(0, dtype=np.int64)
-    nodes, local = np.unique(edges, return_inverse=True)
-    local = local.reshape(-1, 2)
+    flat = np.sort(edges.reshape(-1))
+    nodes = flat[np.r_[True, flat[1:] != flat[:-1]]]  # np.unique's first call imports numpy.ma: 50 ms of a plan
+    local = np.searchsorted(nodes, edges)
     if len(nodes) > 1500:  # a matrix product per doubling would cost more than the walk
         closure = _closure([tuple(e) for e in edges.tolist()])
         return np.array(sorted(a * n + b for a, b in closure or ()), dtype=np.int64)
@@ -319,3 +320,11 @@ def _closure_codes(edges: np.ndarray, n: int) -> np.ndarray:
         return np.zeros(0, dtype=np.int64)
     a, b = np.nonzero(m)
     return nodes[a] * n + nodes[b]
+
+
+def _member(values: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:
+    """Which of `values` occur in the sorted array `sorted_set` (np.isin without its numpy.ma import)."""
+    if not len(sorted_set):
+        return np.zeros(len(values), dtype=bool)
+    at = np.minimum(np.searchsorted(sorted_set, values), len(sorted_set) - 1)
+    return sorted_set[at] == values
