@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..ipc.config import IMPROVE_TIME, TIME_LIMIT, LearnConfig
+from ..ipc.config import IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, LearnConfig
 from .options import default_of, given, time_left
 
 LEARN_OPTIONS = ("teacher_time", "time_budget", "epochs", "hidden", "iterations", "workers", "seed", "threads")
@@ -57,6 +57,9 @@ def add_plan_task(sub: argparse._SubParsersAction) -> None:
     pt.add_argument("--improve-time", type=float, default=IMPROVE_TIME, help="share of the time limit for a "
                     f"second plan by ff from the initial state, written to PLAN.2 if shorter (default "
                     f"{IMPROVE_TIME:g}; 0: none)")
+    pt.add_argument("--policy-preferred", type=int, default=PREFERRED_K, metavar="K",
+                    help="the ff fallback also takes the policy's K best actions per state as preferred operators, "
+                    f"in a queue of their own (default {PREFERRED_K}; 0: FF's helpful actions only)")
     pt.set_defaults(func=run_plan_task, wall_limit=_plan_task_limit, on_limit=_plan_task_on_limit)
 
 
@@ -67,7 +70,7 @@ def run_plan_task(args: argparse.Namespace) -> int:
     r = plan_task(args.dk, args.domain, args.task, args.plan,
                   time_limit=args.time_limit if left is None else left,
                   fallback=None if args.no_fallback else "ff", improve_time=args.improve_time,
-                  improve_share_of=args.time_limit)
+                  improve_share_of=args.time_limit, preferred_k=args.policy_preferred)
     print(json.dumps({**r.__dict__, "plan_file": str(r.plan_file) if r.plan_file else None}))
     if not r.solved:
         print(f"teriyaki: no plan written: {r.stop_reason}{': ' + r.error if r.error else ''}", file=sys.stderr)

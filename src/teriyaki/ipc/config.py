@@ -33,3 +33,4 @@ class LearnConfig:
 # plan-task's defaults (the function's signature and the CLI both read these)
 TIME_LIMIT = 1800.0  # seconds, the competition's
 IMPROVE_TIME = 0.1  # share of the time limit for a second plan by ff from the initial state
+PREFERRED_K = 0  # the policy's best actions per state that ff's third queue takes (0: none); see docs/hard_sizes.md

@@ -22,7 +22,7 @@ from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
 from ..planners import PLANNERS
 from ..planners.postprocess import eliminate_redundant
-from .config import IMPROVE_TIME, TIME_LIMIT
+from .config import IMPROVE_TIME, PREFERRED_K, TIME_LIMIT
 
 
 @dataclass
@@ -44,13 +44,15 @@ class TaskResult:
 
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
               time_limit: float = TIME_LIMIT, fallback: str | None = "ff", improve_time: float = IMPROVE_TIME,
-              improve_share_of: float | None = None, policy_share: float = 0.5) -> TaskResult:
+              improve_share_of: float | None = None, policy_share: float = 0.5,
+              preferred_k: int = PREFERRED_K) -> TaskResult:
     """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
     user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
     state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2, ... and the last one
     counts for quality; the first one for the agile score). With a fallback, the greedy policy takes steps for
     `policy_share` of the time left after loading, and beyond it only while its pace on the goal atoms says it will
-    reach the goal in time; the search and the fallback go on from its last state."""
+    reach the goal in time; the search and the fallback go on from its last state. `preferred_k` > 0: the `ff`
+    fallback takes the policy's k best actions per state as preferred operators too (a third queue)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up
@@ -63,6 +65,7 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     planner = RelationalPlanner(net, fallback=fallback, search_expansions=10**9,
                                 search_time_limit=min(remaining / 10, 60.0), fallback_time_limit=remaining / 2,
                                 deadline=deadline)
+    planner.preferred_k = preferred_k
     if fallback is not None:
         planner.policy_deadline = time.perf_counter() + policy_share * remaining
     stream = planner.plan(task)
@@ -122,7 +125,8 @@ def _from_start(planner: RelationalPlanner, task: Task, deadline: float,
     if found is not None or fallback is None:
         return found or [], None if found is not None else "value search from the start failed"
     try:
-        result = PLANNERS[fallback](task, time_limit=max(0.1, deadline - time.perf_counter()))
+        result = PLANNERS[fallback](task, time_limit=max(0.1, deadline - time.perf_counter()),
+                                    **planner.search_options(task, fallback))
     except TeriyakiError as e:
         return [], str(e)
     return result.plan or [], None if result.plan else "the fallback found no plan from the start"

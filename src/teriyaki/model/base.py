@@ -115,12 +115,17 @@ class PlanStream:
         self.state = self.task.apply(self.state, a)
         return a
 
+    def _fallback_options(self) -> dict:
+        """Extra keyword arguments for the fallback planner (the relational stream passes its policy to ff)."""
+        return {}
+
     def _fallback(self, t0: float, time_limit: float | None) -> Iterator[GroundAction]:
         """Completes the plan from the current state with the symbolic fallback planner."""
         from ..planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
 
         try:
-            result = PLANNERS[self.planner.fallback](self.task, state=self.state, time_limit=time_limit)
+            result = PLANNERS[self.planner.fallback](self.task, state=self.state, time_limit=time_limit,
+                                                     **self._fallback_options())
         except PlannerCancelled:
             self.summary.stop_reason = "cancelled"
             return

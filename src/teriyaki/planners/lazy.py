@@ -6,6 +6,11 @@ with thousands of applicable actions (childsnack) costs one FF evaluation, not t
 as in Fast Downward: all successors, and successors by a preferred (helpful) action; they alternate,
 and every time h improves the preferred queue gets `boost` extra turns. States whose relaxed goal is
 unreachable are dead ends and are pruned.
+
+`preferred`, a second source of preferred operators from outside (the learned policy's best actions:
+planners never import the model, the caller passes a function), fills a third queue that takes its turn
+and its boost like FF's; it is asked only while the time spent in it stays within `preferred_share` of the
+search's time, since one policy call costs 1-300 ms where an FF evaluation costs 0.05-2 ms.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
+from collections.abc import Callable, Collection
 
 from ..pddl import GroundAction, Task
 from .base import Deadline, PlannerTimeout, SearchResult
@@ -20,10 +26,11 @@ from .compiled_ff import make_ff
 from .relaxed import INF
 
 
-def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None,
-            boost: int = 1000) -> SearchResult:
+def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None, boost: int = 1000,
+            preferred: Callable[[int, list[GroundAction]], Collection[int]] | None = None,
+            preferred_share: float = 0.5) -> SearchResult:
     """Lazy greedy best-first search with FF and preferred operators (FD's lazy_greedy([ff], preferred=[ff]) with
-    `boost`): a plan, not an optimal one."""
+    `boost`): a plan, not an optimal one. `preferred(state, applicable)` -> ids of more preferred actions."""
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
     ff = make_ff(task)  # the compiled kernel where it was built, else numpy (same results)
@@ -31,24 +38,28 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
     # Queue entries are (h of the parent, tie, parent state, action): a successor state is computed only when
     # its entry is taken out, as in Fast Downward's lazy search (rovers: ~170 generated per expansion).
     counter = itertools.count()
-    queues: tuple[list, list] = ([(0.0, next(counter), None, None)], [])
+    queues: list[list] = [[(0.0, next(counter), None, None)], []] + ([[]] if preferred is not None else [])
     closed: dict[int, tuple[int, GroundAction] | None] = {}  # state -> how it was reached
     best_h, bonus, turn, expanded, generated = INF, 0, 0, 0, 1
+    outside_s, outside_calls = 0.0, 0  # time in and calls of `preferred`
     goal, apply, applicable, push, pop = task.goal, task.apply, task.applicable_actions, heapq.heappush, heapq.heappop
+
+    def stats() -> dict:
+        return {"best_h": best_h, "kernel": ff.kernel, "preferred_calls": outside_calls,
+                "preferred_s": round(outside_s, 3)}
+
     try:
-        while queues[0] or queues[1]:
-            # Preferred queue on odd turns and while boosted; whichever is non-empty otherwise.
-            use = 1 if queues[1] and (bonus > 0 or turn % 2 or not queues[0]) else 0
+        while any(queues):
+            use = _next_queue(queues, bonus, turn)
             turn += 1
-            bonus = max(0, bonus - use)
+            bonus = max(0, bonus - (use > 0))
             _, _, p, a = pop(queues[use])
             s = start if p is None else apply(p, a)
             if s in closed:
                 continue
             closed[s] = None if p is None else (p, a)
             if goal.holds(s):
-                return SearchResult(_path(closed, s), expanded, generated, time.perf_counter() - t0,
-                                    {"best_h": best_h, "kernel": ff.kernel})
+                return SearchResult(_path(closed, s), expanded, generated, time.perf_counter() - t0, stats())
             h, helpful = ff.evaluate(s)
             if h == INF:
                 continue
@@ -57,17 +68,36 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
             expanded += 1
             if expanded & 15 == 0:
                 deadline.check()
-            for a in applicable(s):
+            actions = applicable(s)
+            liked: Collection[int] = ()
+            if preferred is not None and outside_s <= preferred_share * (time.perf_counter() - t0):
+                t1 = time.perf_counter()
+                liked = preferred(s, actions)
+                outside_s += time.perf_counter() - t1
+                outside_calls += 1
+            for a in actions:
                 entry = (h, next(counter), s, a)
                 push(queues[0], entry)
                 if a.id in helpful:
                     push(queues[1], entry)
+                if a.id in liked:
+                    push(queues[2], entry)
                 generated += 1
     except PlannerTimeout as e:
-        e.stats = {"expanded": expanded, "generated": generated, "seconds": time.perf_counter() - t0,
-                   "kernel": ff.kernel}
+        e.stats = {"expanded": expanded, "generated": generated, "seconds": time.perf_counter() - t0, **stats()}
         raise
-    return SearchResult(None, expanded, generated, time.perf_counter() - t0, {"best_h": best_h, "kernel": ff.kernel})
+    return SearchResult(None, expanded, generated, time.perf_counter() - t0, stats())
+
+
+def _next_queue(queues: list[list], bonus: int, turn: int) -> int:
+    """Round robin over the non-empty queues; while boosted, over the non-empty preferred ones (1 and up). With
+    two queues this is FD's alternation: the preferred queue on odd turns and while boosted."""
+    if bonus > 0:
+        boosted = [q for q in range(1, len(queues)) if queues[q]]
+        if boosted:
+            return boosted[turn % len(boosted)]
+    ready = [q for q in range(len(queues)) if queues[q]]
+    return ready[turn % len(ready)]
 
 
 def _path(parent: dict[int, tuple[int, GroundAction] | None], s: int) -> list[GroundAction]:

@@ -92,6 +92,9 @@ class RelationalStream(PlanStream):
             s.total_s = time.perf_counter() - t0
 
 
+    def _fallback_options(self) -> dict:
+        return self.planner.search_options(self.task, self.planner.fallback)
+
     def _on_course(self, task: Task, start_goals: int, t0: float) -> bool:
         """Past its share of the time, the policy goes on while the pace at which it has achieved goal atoms says
         it will reach the goal before the deadline (with a quarter to spare): on the hard IPC tasks the greedy
@@ -134,6 +137,9 @@ class RelationalPlanner(Planner):
         # (plan-task: a policy whose steps cost ~0.6 s on a hard task must leave time for the search that
         # continues from where it stopped)
         self.policy_deadline: float | None = None
+        # > 0: the `ff` fallback also takes the policy's `preferred_k` best actions in each state as preferred
+        # operators, in a queue of their own (planners.lazy)
+        self.preferred_k = 0
         self._graphs: dict[int, TaskGraphs] = {}
 
     @classmethod
@@ -189,6 +195,20 @@ class RelationalPlanner(Planner):
             if task.apply(state, actions[i]) not in visited:
                 return actions[i]
         return None
+
+    def search_options(self, task: Task, planner: str | None) -> dict:
+        """Keyword arguments that put the policy inside the symbolic search `planner`, where it takes them."""
+        if planner != "ff" or self.preferred_k <= 0:
+            return {}
+        graphs, k = self.graphs(task), self.preferred_k
+
+        def best(state: int, actions: list[GroundAction]) -> set[int]:
+            if not actions:
+                return set()
+            scores = np.asarray(self.action_scores(graphs, state, actions), dtype=np.float32)
+            return {actions[i].id for i in np.argsort(-scores, kind="stable")[:k]}
+
+        return {"preferred": best}
 
     def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64,
                      max_atoms: int = 200_000, deadline: float | None = None) -> list[float] | None:

@@ -1,0 +1,79 @@
+"""The lazy ff search's third queue: preferred operators from outside the search (the learned policy's best actions)
+and plan-task's --policy-preferred, which puts the relational policy there."""
+
+from __future__ import annotations
+
+import json
+import random
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from test_relaxed import IPC, ipc_task
+
+from teriyaki.model.relational import RelationalPlanner, load_numpy_relational
+from teriyaki.pddl.plan import Step, read_plan
+from teriyaki.pddl.validate import validate
+from teriyaki.planners.bfs import bfs
+from teriyaki.planners.lazy import lazy_ff
+
+DK = Path(__file__).resolve().parents[1] / "trained" / "ipc2023"
+
+
+@pytest.mark.parametrize("domain", ["blocksworld", "childsnack", "sokoban", "spanner"])
+def test_an_empty_outside_source_changes_nothing(domain: str) -> None:
+    """An empty third queue is skipped: the search is FD's two-queue lazy search, state for state."""
+    task = ipc_task(domain, name="p05")
+    plain = lazy_ff(task, time_limit=60)
+    empty = lazy_ff(task, time_limit=60, preferred=lambda s, actions: ())
+    assert (plain.plan, plain.expanded, plain.generated) == (empty.plan, empty.expanded, empty.generated)
+    assert empty.stats["preferred_calls"] == plain.expanded
+
+
+def test_a_perfect_outside_source_leads_the_search_and_a_bad_one_cannot_break_it() -> None:
+    task = ipc_task("blocksworld", name="p05")
+    optimal = bfs(task).plan
+    on_path = {}
+    s = task.init
+    for a in optimal:
+        on_path[s] = a.id
+        s = task.apply(s, a)
+    plain = lazy_ff(task, time_limit=60)
+    guided = lazy_ff(task, time_limit=60, preferred=lambda s, actions: {on_path[s]} if s in on_path else ())
+    assert len(guided.plan) <= len(plain.plan) and guided.expanded <= plain.expanded
+    rng = random.Random(0)
+    noisy = lazy_ff(task, time_limit=60, preferred=lambda s, actions: {rng.choice(actions).id} if actions else ())
+    for result in (guided, noisy):
+        assert validate(task, [Step(a.name, a.args) for a in result.plan]).valid
+
+
+def test_the_outside_source_keeps_to_its_share_of_the_time() -> None:
+    task = ipc_task("floortile", name="p03")  # thousands of expansions
+    calls = []
+    result = lazy_ff(task, time_limit=60, preferred=lambda s, actions: calls.append(s) or (), preferred_share=0.0)
+    assert len(calls) == 1 and result.stats["preferred_calls"] == 1  # asked once (0 s spent <= 0), then never
+
+
+def test_the_policy_as_preferred_operators_through_plan_task(tmp_path: Path) -> None:
+    """plan-task --policy-preferred 2 on a task the greedy policy does not solve alone: the ff fallback runs with
+    the policy's queue, and the plan written is valid."""
+    domain, task = IPC / "sokoban" / "domain.pddl", IPC / "sokoban" / "testing" / "easy" / "p01.pddl"
+    if not task.exists():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    net, _ = load_numpy_relational(DK / "sokoban.dk")
+    planner = RelationalPlanner(net)
+    planner.preferred_k = 2
+    t = ipc_task("sokoban")
+    best = planner.search_options(t, "ff")["preferred"]
+    actions = t.applicable_actions(t.init)
+    assert 1 <= len(best(t.init, actions)) <= 2 and best(t.init, actions) <= {a.id for a in actions}
+    assert planner.search_options(t, "bfs") == {}
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan-task", str(DK / "sokoban.dk"), str(domain),
+                        str(task), str(tmp_path / "plan"), "--time-limit", "60", "--policy-preferred", "2"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout.strip().splitlines()[-1])
+    assert out["solved"]
+    plan = read_plan(tmp_path / "plan.1")
+    assert validate(t, plan).valid
