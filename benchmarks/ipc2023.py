@@ -80,13 +80,14 @@ def learn(domain: str, budget: float, teacher_time: float, memory_gib: float) ->
 
 
 def plan_one(domain: str, task_file: Path, planner: str, limit: float, memory_gib: float,
-             val_every_plan: bool = False) -> dict:
+             val_every_plan: bool = False, options: list[str] | None = None) -> dict:
+    """One process of `planner` on `task_file` (teriyaki: plan-task with the committed DK and `options`)."""
     with tempfile.TemporaryDirectory(prefix="ipc-") as tmp:
         plan = Path(tmp) / "plan"
         dom = IPC / domain / "domain.pddl"
         if planner == "teriyaki":
             cmd = [*TERIYAKI, "plan-task", str(DK_DIR / f"{domain}.dk"), str(dom), str(task_file), str(plan),
-                   "--time-limit", str(limit)]
+                   "--time-limit", str(limit), *(options or [])]
             plan_file = Path(f"{plan}.1")  # or PLAN.2, below, when the improvement phase wrote one
         else:
             cmd = [*TERIYAKI, "solve", str(dom), str(task_file), "--planner", "fd" if planner == "lama-first" else
