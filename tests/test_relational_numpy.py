@@ -169,3 +169,16 @@ def test_choose_is_the_argmax_over_unvisited_successors(domain: str) -> None:
         assert got in options and scores[options.index(got)] >= scores.max() - 1e-5
     assert planner.choose(graphs, task.init, {task.init, *(task.apply(task.init, a)
                                                             for a in task.applicable_actions(task.init))}) is None
+
+
+def test_large_action_sets_group_as_the_loop_does() -> None:
+    """The array path for large action sets (over 4,096) gives the loop's groups, positions and rows."""
+    task = ipc_task("childsnack", "medium")  # ~3,500 applicable actions a state: call the array path directly
+    net, _ = load_numpy_relational(DK / "childsnack.dk")
+    graphs = RelationalPlanner(net).graphs(task)
+    for s in random_states(task, 5, seed=2):
+        actions = task.applicable_actions(s)
+        loop, arrays = graphs.actions(actions), graphs._many_actions(actions)
+        assert arrays.count == loop.count and list(arrays.by_schema) == list(loop.by_schema)
+        for name, (pos, rows) in loop.by_schema.items():
+            assert np.array_equal(arrays.by_schema[name][0], pos) and np.array_equal(arrays.by_schema[name][1], rows)

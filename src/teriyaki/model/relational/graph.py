@@ -121,6 +121,8 @@ class TaskGraphs:
                                for p in self.fluent_closures}
         self._atom_tables: _AtomTables | None = None
         self._action_args: dict[int, tuple[int, ...]] = {}
+        self._action_schema: np.ndarray | None = None  # for large action sets: schema index per action id
+        self._action_rows: np.ndarray | None = None  # and its argument objects
 
     def _atom(self, i: int) -> tuple[str, tuple[int, ...]]:
         hit = self._atom_args.get(i)
@@ -171,6 +173,8 @@ class TaskGraphs:
         return Graph(self.types, atoms, nullary)
 
     def actions(self, actions: list[GroundAction]) -> ActionSet:
+        if len(actions) > 4096:
+            return self._many_actions(actions)
         groups: dict[str, tuple[list[int], list[tuple[int, ...]]]] = {}
         cache = self._action_args  # per action id: the same actions come back state after state
         for pos, a in enumerate(actions):
@@ -183,6 +187,31 @@ class TaskGraphs:
         return ActionSet({name: (np.array(p, dtype=np.int64),
                                  np.array(r, dtype=np.int64).reshape(len(p), -1))
                           for name, (p, r) in groups.items()}, len(actions))
+
+    def _many_actions(self, actions: list[GroundAction]) -> ActionSet:
+        """`actions` for large sets (childsnack hard: 207,668 a state) by arrays indexed by action id, filled for
+        the ids not seen before: the same groups, positions and rows as the loop above."""
+        ids = np.fromiter((a.id for a in actions), dtype=np.int64, count=len(actions))
+        if self._action_schema is None or len(self._action_schema) <= ids.max():
+            size = max(int(ids.max()) + 1, len(self.task.actions))
+            width = max([len(a.args) for a in actions] + list(self.vocab.schemas.values()) + [1])
+            self._action_schema = np.full(size, -1, dtype=np.int64)
+            self._action_rows = np.zeros((size, width), dtype=np.int64)
+        schema, rows = self._action_schema, self._action_rows
+        names = list(self.vocab.schemas)
+        index = {n: i for i, n in enumerate(names)}
+        for j in np.flatnonzero(schema[ids] < 0).tolist():
+            a = actions[j]
+            schema[a.id] = index[a.name]
+            rows[a.id, :len(a.args)] = [self.obj_index[o] for o in a.args]
+        of = schema[ids]
+        present = np.flatnonzero(np.bincount(of, minlength=len(names)))
+        first = sorted(present.tolist(), key=lambda i: int(np.argmax(of == i)))  # as the loop's dict order
+        out = {}
+        for i in first:
+            pos = np.flatnonzero(of == i)
+            out[names[i]] = (pos, rows[ids[pos], :self.vocab.schemas[names[i]]])
+        return ActionSet(out, len(actions))
 
 
 class _AtomTables:

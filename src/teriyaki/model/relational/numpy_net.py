@@ -136,11 +136,26 @@ class NumpyRelationalNet:
         return agg
 
     def action_scores(self, b: Batch, h: np.ndarray, context: np.ndarray) -> np.ndarray:
+        """The head's first layer is linear in [h_a1, ..., h_ak, context], so it is computed as each argument's
+        share per object and the context's share per graph, gathered and summed per action (the message layer's
+        trick): childsnack hard scores 207,668 actions a step, 17 GFLOP as one product, ~0.1 GFLOP this way.
+        Same function; float rounding differs from the concatenated product in the last bits."""
         scores = np.zeros(b.n_actions, dtype=np.float32)
+        d = self.hidden
         for name, (pos, args, graph) in b.actions.items():
-            k = args.shape[1]
-            x = np.concatenate((h[args].reshape(len(args), k * self.hidden), context[graph]), axis=1)
-            scores[pos] = self.heads[name](x)[:, 0]
+            mlp, k = self.heads[name], args.shape[1]
+            table = context @ mlp.w1[k * d:] + mlp.b1  # (graphs, H): the context's share
+            shares = tuple(h @ mlp.w1[j * d:(j + 1) * d] for j in range(k))
+            if _mpcore is not None and self.use_compiled and k > 0:
+                x = np.empty((len(pos), table.shape[1]), dtype=np.float32)
+                _mpcore.gather_relu(x, table, np.ascontiguousarray(graph, dtype=np.int64), shares,
+                                    np.ascontiguousarray(args, dtype=np.int64), table.shape[1])
+            else:
+                x = table[graph]
+                for j, share in enumerate(shares):
+                    x += share[args[:, j]]
+                x = np.maximum(x, 0.0)
+            scores[pos] = (x @ mlp.w2 + mlp.b2)[:, 0]
         return scores
 
     def values(self, b: Batch, h: np.ndarray, context: np.ndarray) -> np.ndarray:
