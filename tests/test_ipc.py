@@ -145,3 +145,23 @@ def test_an_invalid_improved_plan_is_dropped(monkeypatch: pytest.MonkeyPatch) ->
     one = task.applicable_actions(task.init)[:1]  # a one-action "plan" that does not reach the goal
     monkeypatch.setitem(plan_task_module.PLANNERS, "ff", lambda task, time_limit=None: SearchResult(one))
     assert plan_task_module._improve(task, "ff", time.perf_counter() + 5) is None
+
+
+def test_grounding_runs_without_collections_and_leaves_the_collector_on(ferry_dk: Path, tmp_path: Path,
+                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """plan_task grounds with the cyclic collector off and freezes the task's objects; the collector is on after."""
+    import gc
+
+    seen = []
+    original = plan_task_module.Task
+
+    def spy(*args, **kw):
+        seen.append(gc.isenabled())
+        return original(*args, **kw)
+
+    gc.unfreeze()
+    monkeypatch.setattr(plan_task_module, "Task", spy)
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "plan",
+                  time_limit=60, improve_time=0)
+    assert r.solved and seen == [False] and gc.isenabled() and gc.get_freeze_count() > 0
+    gc.unfreeze()

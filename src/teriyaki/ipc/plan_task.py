@@ -11,7 +11,10 @@ plan, so an unvalidated plan is never written. With time left (`--improve-time`,
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,7 +61,8 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up
     domain = load_domain(domain_file)
     net.vocab.check_domain(domain, str(dk))
-    task = Task(domain, load_problem(task_file, domain))
+    with _no_collection():
+        task = Task(domain, load_problem(task_file, domain))
     remaining = max(0.1, deadline - time.perf_counter())
     # The value search is weaker than ff on most of these domains, so it gets a small share; ff from the
     # policy's end state gets half of what is left and the restart from the initial state the rest.
@@ -94,6 +98,22 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
         write_plan(result.plan_file, better)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+@contextlib.contextmanager
+def _no_collection() -> Iterator[None]:
+    """No cyclic garbage collection while the task is ground, then its objects frozen out of every later one.
+    A hard task is millions of live objects (ferry hard p19: 578,000 ground actions); each full collection walks
+    them all, and they live as long as the process: measured on ferry hard p19, ~10 % of grounding and a third of
+    the policy's time per step (50 -> 34 ms) went to collections that freed nothing."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
 
 
 def _shortened(task: Task, plan: list[GroundAction], deadline: float) -> tuple[list[GroundAction], int]:
