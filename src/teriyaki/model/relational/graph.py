@@ -143,6 +143,7 @@ class TaskGraphs:
         bits = np.unpackbits(np.frombuffer(state.to_bytes(t.nbytes, "little"), dtype=np.uint8),
                              bitorder="little")[:t.n]
         ids = np.flatnonzero(bits)
+        t.fill(ids)
         if len(ids) and t.arity[ids].min() < 0:
             raise TeriyakiError(f"{self.task.problem.file}: a true atom names an object unknown to the task")
         missing = t.goal_ids[bits[t.goal_ids] == 0]
@@ -221,24 +222,21 @@ class _AtomTables:
 
     def __init__(self, g: TaskGraphs) -> None:
         task, code = g.task, g.vocab.code_index
-        self.n = len(task.atoms)
+        self.g, self.n = g, len(task.atoms)
         self.nbytes = (self.n + 7) // 8
-        preds = {p: i for i, p in enumerate(g.vocab.predicates)}
-        width = max([len(a) - 1 for a in task.atoms] + [2])
+        self.pred_index = preds = {p: i for i, p in enumerate(g.vocab.predicates)}
+        width = max([*g.vocab.predicates.values(), 2])
+        # Filled per atom on first sight (`fill`), not for every atom of the task up front: ferry hard p19 has
+        # 232,221 atoms (1.6 s in Python), a state a few thousand of them, a step changes a handful.
+        self.known = np.zeros(self.n, dtype=bool)
         self.arity = np.full(self.n, -1, dtype=np.int64)
         self.pred = np.full(self.n, -1, dtype=np.int64)
         self.code_true = np.zeros(self.n, dtype=np.int64)
         self.code_unachieved = np.zeros(self.n, dtype=np.int64)
         self.args = np.zeros((self.n, width), dtype=np.int64)
-        for i, (pred, *names) in enumerate(task.atoms):
-            if not all(o in g.obj_index for o in names):
-                continue  # never true in a state the engine makes; encode() says so if it is
-            colour = ACHIEVED if i in g.goal_pos else VIOLATED if i in g.goal_neg else STATE
-            self.arity[i], self.pred[i] = len(names), preds[pred]
-            self.code_true[i], self.code_unachieved[i] = code[(pred, colour)], code[(pred, UNACHIEVED)]
-            self.args[i, :len(names)] = [g.obj_index[o] for o in names]
-        self.arities = sorted({int(k) for k in self.arity if k > 0})
+        self.arities = sorted({k for k in g.vocab.predicates.values() if k > 0})
         self.goal_ids = np.array(sorted(g.goal_pos), dtype=np.int64)
+        self.fill(self.goal_ids)
         by_arity: dict[int, tuple[list[int], list[tuple[int, ...]]]] = {}
         nullary = []
         for c, args in g.static:
@@ -255,6 +253,19 @@ class _AtomTables:
                          for p in g.fluent_closures}
         self.goal_closure = {p: np.array(sorted(a * n_obj + b for a, b in g._goal_closures[p]), dtype=np.int64)
                              for p in g.fluent_closures}
+
+    def fill(self, ids: np.ndarray) -> None:
+        """The rows of the atoms `ids` not seen before."""
+        g, code, preds = self.g, self.g.vocab.code_index, self.pred_index
+        for i in ids[~self.known[ids]].tolist():
+            self.known[i] = True
+            pred, *names = g.task.atoms[i]
+            if not all(o in g.obj_index for o in names):
+                continue  # never true in a state the engine makes; encode() says so if it is
+            colour = ACHIEVED if i in g.goal_pos else VIOLATED if i in g.goal_neg else STATE
+            self.arity[i], self.pred[i] = len(names), preds[pred]
+            self.code_true[i], self.code_unachieved[i] = code[(pred, colour)], code[(pred, UNACHIEVED)]
+            self.args[i, :len(names)] = [g.obj_index[o] for o in names]
 
 
 @dataclass
