@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import subprocess
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
@@ -49,14 +50,17 @@ def sample(domains: list[str], splits: list[str], every_em: int, every_hard: int
 def bench(args: argparse.Namespace) -> None:
     done = {(r["task"], r["planner"]) for r in load_results(RESULTS)}
     todo = [(d, t, p) for d, t in sample(args.domains, args.splits, args.every_easy_medium, args.every_hard)
-            for p in OURS if (str(t.relative_to(IPC)), p) not in done]
+            for p in args.planners if (str(t.relative_to(IPC)), p) not in done]
     lock = threading.Lock()
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip() or None
 
     def one(item: tuple[str, Path, str]) -> None:
         domain, task, planner = item
         row = plan_one(domain, task, planner, args.limit, args.memory_gib, val_every_plan="/hard/" in str(task))
         row["limit_s"] = args.limit
+        row["commit"] = commit  # rows of a resumed run may come from other code: each says which
         with lock:
             with RESULTS.open("a") as f:  # one whole line per run: a kill loses at most the runs in flight
                 f.write(json.dumps(row) + "\n")
@@ -161,6 +165,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--domains", nargs="+", default=DOMAINS, choices=DOMAINS)
     ap.add_argument("--splits", nargs="+", default=SPLITS, choices=SPLITS)
+    ap.add_argument("--planners", nargs="+", default=OURS, choices=OURS)
     ap.add_argument("--limit", type=float, default=60.0)
     ap.add_argument("--memory-gib", type=float, default=8.0)
     ap.add_argument("--every-easy-medium", type=int, default=2)
