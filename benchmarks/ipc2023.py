@@ -137,16 +137,17 @@ def val_check(domain: Path, task: Path, plan: Path) -> bool | None:
     return "Plan valid" in out
 
 
-def load_results(path: Path) -> list[dict]:
-    """The rows, the first one per (task, planner) only (two runs racing on a task may both append)."""
+def load_results(path: Path, key: tuple[str, ...] = ("task", "planner")) -> list[dict]:
+    """The rows, the first one per `key` only (two runs racing on a task may both append)."""
     if not path.exists():
         return []
     rows, seen = [], set()
     for line in path.read_text().splitlines():
         if line.strip():
             row = json.loads(line)
-            if (row["task"], row["planner"]) not in seen:
-                seen.add((row["task"], row["planner"]))
+            k = tuple(row[f] for f in key)
+            if k not in seen:
+                seen.add(k)
                 rows.append(row)
     return rows
 

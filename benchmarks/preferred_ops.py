@@ -23,6 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from ipc2023 import IPC, plan_one  # noqa: E402
+from ipc2023 import load_results as load_rows  # noqa: E402
 
 from teriyaki.atomic import atomic_write_text  # noqa: E402
 
@@ -34,14 +35,7 @@ WEAK = {"floortile": "easy", "rovers": "medium", "sokoban": "medium", "spanner":
 
 def load_results(path: Path) -> list[dict]:
     """The rows, the first one per (task, K)."""
-    rows, seen = [], set()
-    for line in path.read_text().splitlines() if path.exists() else []:
-        if line.strip():
-            row = json.loads(line)
-            if (row["task"], row["k"]) not in seen:
-                seen.add((row["task"], row["k"]))
-                rows.append(row)
-    return rows
+    return load_rows(path, key=("task", "k"))
 
 
 def bench(args: argparse.Namespace) -> None:

@@ -91,7 +91,6 @@ class RelationalStream(PlanStream):
         finally:
             s.total_s = time.perf_counter() - t0
 
-
     def _fallback_options(self) -> dict:
         return self.planner.search_options(self.task, self.planner.fallback)
 
