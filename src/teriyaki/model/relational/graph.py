@@ -336,7 +336,6 @@ def _closure(edges: list[tuple[int, ...]]) -> set[tuple[int, int]] | None:
     return out
 
 
-
 def _closure_codes(edges: np.ndarray, n: int) -> np.ndarray:
     """The transitive closure of the relation `edges` ((E, 2) object indices) as sorted pair codes a * n + b;
     empty if it has a cycle (as `_closure`'s None). Boolean matrix squaring over the objects that occur, a few

@@ -63,6 +63,20 @@ def _segment_max(values: np.ndarray, segment: np.ndarray, n: int, fill: float) -
     return _SegmentMax(segment, n, fill)(values)
 
 
+def _gather_relu(table: np.ndarray, rows: np.ndarray, shares: list[np.ndarray], args: np.ndarray, compiled: bool,
+                 out: np.ndarray | None = None) -> np.ndarray:
+    """relu(table[rows] + shares[0][args[:, 0]] + ...), summed in that order: by `_mpcore` (into `out` if given)
+    when `compiled`, else by numpy; the same float32 operations either way, so the same bits."""
+    if compiled and shares:
+        out = np.empty((len(rows), table.shape[1]), dtype=np.float32) if out is None else out
+        _mpcore.gather_relu(out, table, rows, tuple(shares), args, table.shape[1])
+        return out
+    x = table[rows]
+    for j, share in enumerate(shares):
+        x += share[args[:, j]]
+    return np.maximum(x, 0.0)
+
+
 class NumpyRelationalNet:
     """`embed`, `action_scores` and `values` of `RelationalNet`, returning numpy arrays."""
 
@@ -95,7 +109,7 @@ class NumpyRelationalNet:
             shares = [mlp.w1[d * (j + 1):d * (j + 2)] for j in range(k)]
             inputs.append((k, table, np.ascontiguousarray(codes, dtype=np.int64),
                            np.ascontiguousarray(args, dtype=np.int64), shares, mlp))
-        compiled = _mpcore is not None and self.use_compiled
+        compiled = self.compiled
         buffers: dict = {}
         if not compiled:
             targets = np.concatenate([a.reshape(-1) for *_, a, _, _ in inputs]) if inputs else np.zeros(0, np.int64)
@@ -110,14 +124,17 @@ class NumpyRelationalNet:
         pooled = np.maximum(_segment_max(h, b.graph_of_object, b.n_graphs, -1e4), -1e4)
         return h, np.concatenate((pooled, nullary), axis=1)
 
+    @property
+    def compiled(self) -> bool:
+        """Whether this pass runs on `_mpcore` (built, and not switched off)."""
+        return _mpcore is not None and self.use_compiled
+
     def _messages(self, h: np.ndarray, inputs: list) -> np.ndarray:
         """Every atom's message to each of its arguments, in the order of `targets` (numpy path)."""
         msgs = []
         for _k, table, codes, args, shares, mlp in inputs:
-            x = table[codes]
-            for j, wj in enumerate(shares):
-                x += (h @ wj)[args[:, j]]
-            msgs.append((np.maximum(x, 0.0) @ mlp.w2 + mlp.b2).reshape(-1, self.hidden))
+            x = _gather_relu(table, codes, [h @ wj for wj in shares], args, compiled=False)
+            msgs.append((x @ mlp.w2 + mlp.b2).reshape(-1, self.hidden))
         return np.concatenate(msgs) if msgs else np.zeros((0, self.hidden), np.float32)
 
     def _messages_compiled(self, h: np.ndarray, inputs: list, buffers: dict) -> np.ndarray:
@@ -130,7 +147,7 @@ class NumpyRelationalNet:
                 buffers[k] = (np.empty((len(codes), table.shape[1]), dtype=np.float32),
                               np.empty((len(codes), mlp.w2.shape[1]), dtype=np.float32))
             x, m = buffers[k]
-            _mpcore.gather_relu(x, table, codes, tuple(h @ wj for wj in shares), args, table.shape[1])
+            _gather_relu(table, codes, [h @ wj for wj in shares], args, compiled=True, out=x)
             _mpcore.scatter_max(agg, np.matmul(x, mlp.w2, out=m), mlp.b2, args, k, self.hidden)
         agg[np.isneginf(agg)] = 0.0  # torch's scatter_reduce(amax, include_self=False) into zeros: no message -> 0
         return agg
@@ -145,16 +162,9 @@ class NumpyRelationalNet:
         for name, (pos, args, graph) in b.actions.items():
             mlp, k = self.heads[name], args.shape[1]
             table = context @ mlp.w1[k * d:] + mlp.b1  # (graphs, H): the context's share
-            shares = tuple(h @ mlp.w1[j * d:(j + 1) * d] for j in range(k))
-            if _mpcore is not None and self.use_compiled and k > 0:
-                x = np.empty((len(pos), table.shape[1]), dtype=np.float32)
-                _mpcore.gather_relu(x, table, np.ascontiguousarray(graph, dtype=np.int64), shares,
-                                    np.ascontiguousarray(args, dtype=np.int64), table.shape[1])
-            else:
-                x = table[graph]
-                for j, share in enumerate(shares):
-                    x += share[args[:, j]]
-                x = np.maximum(x, 0.0)
+            shares = [h @ mlp.w1[j * d:(j + 1) * d] for j in range(k)]
+            x = _gather_relu(table, np.ascontiguousarray(graph, dtype=np.int64), shares,
+                             np.ascontiguousarray(args, dtype=np.int64), compiled=self.compiled)
             scores[pos] = (x @ mlp.w2 + mlp.b2)[:, 0]
         return scores
 
