@@ -106,6 +106,26 @@ def test_closure_codes_match_the_walk_and_reject_cycles() -> None:
     assert _closure_codes(np.array([[0, 1], [1, 2], [2, 0]]), 3).tolist() == []  # a ring: no closure
 
 
+def test_chain_closure_of_one_successor_relations_matches_the_walk() -> None:
+    """Relations where each object has at most one successor (blocksworld's towers) take the chain path: the
+    same codes as the walk on random forests of chains, and empty on a chain that runs into a ring."""
+    from teriyaki.model.relational.graph import _closure, _closure_codes, _functional
+
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        n = int(rng.integers(2, 60))
+        order = rng.permutation(n)
+        edges = sorted((int(order[i]), int(order[j])) for i in range(n - 1)
+                       for j in [int(rng.integers(i + 1, n))] if rng.random() < 0.7)
+        if not edges:
+            continue
+        arr = np.array(edges, dtype=np.int64)
+        assert _functional(arr[:, 0])
+        assert _closure_codes(arr, n).tolist() == sorted(a * n + b for a, b in _closure(edges))
+    rho = np.array([[0, 1], [1, 2], [2, 3], [3, 1]])  # 0 -> 1 -> 2 -> 3 -> 1: a ring entered from outside
+    assert _functional(rho[:, 0]) and _closure_codes(rho, 4).tolist() == []
+
+
 @pytest.mark.parametrize("domain", ["blocksworld", "rovers", "sokoban", "transport"])
 def test_compiled_message_layer_equals_numpy(domain: str) -> None:
     """`_mpcore` (C gathers and scatter-max) gives the numpy path's embeddings and scores bit for bit."""

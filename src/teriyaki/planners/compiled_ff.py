@@ -10,6 +10,7 @@ extension was built at install time (a C compiler was there), else numpy; TERIYA
 from __future__ import annotations
 
 import os
+import weakref
 from array import array
 
 from ..pddl import Task, TeriyakiError, atom_ids
@@ -56,15 +57,23 @@ class CompiledFF:
         return float(h + bool(state & self.goal_neg)), set(helpful)
 
 
+# Kernels per task, built once: building one costs ~1 s per 100,000 ground actions (transport hard p07: 5 s), and
+# plan-task asks for one to judge the policy's pace and again for the fallback search. Both kernels keep no state
+# between evaluations (the C one's scratch is used under the GIL), so one serves every search of its task.
+_KERNELS: weakref.WeakKeyDictionary[Task, dict[str, CompiledFF | FF]] = weakref.WeakKeyDictionary()
+
+
 def make_ff(task: Task) -> CompiledFF | FF:
     """The FF kernel TERIYAKI_FF asks for: `auto` (default: compiled where built, else numpy), `c` (compiled,
-    an error where it was not built) or `numpy`."""
+    an error where it was not built) or `numpy`; built once per task."""
     choice = os.environ.get("TERIYAKI_FF", "auto")
     if choice not in ("auto", "c", "numpy"):
         raise TeriyakiError(f"TERIYAKI_FF={choice!r}: expected auto, c or numpy")
-    if choice == "c" or (choice == "auto" and FFCore is not None):
-        return CompiledFF(task)
-    return FF(task)
+    kind = "c" if choice == "c" or (choice == "auto" and FFCore is not None) else "numpy"
+    kernels = _KERNELS.setdefault(task, {})
+    if kind not in kernels:
+        kernels[kind] = CompiledFF(task) if kind == "c" else FF(task)
+    return kernels[kind]
 
 
 def _csr(lists: list[list[int]]) -> tuple[array, array]:

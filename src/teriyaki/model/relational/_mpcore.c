@@ -126,7 +126,7 @@ static PyObject *scatter_max(PyObject *self, PyObject *a) {
             const float *restrict v = pm + (r * k + j) * d, *restrict b = pb + j * d;
             for (Py_ssize_t c = 0; c < d; c++) {
                 float x = v[c] + b[c];
-                if (x > g[c]) g[c] = x;
+                g[c] = x > g[c] ? x : g[c]; /* a store either way, so the loop vectorises */
             }
         }
     Py_END_ALLOW_THREADS

@@ -345,6 +345,8 @@ def _closure_codes(edges: np.ndarray, n: int) -> np.ndarray:
     flat = np.sort(edges.reshape(-1))
     nodes = flat[np.r_[True, flat[1:] != flat[:-1]]]  # np.unique's first call imports numpy.ma: 50 ms of a plan
     local = np.searchsorted(nodes, edges)
+    if _functional(local[:, 0]):
+        return _chain_closure(local, nodes, n)
     if len(nodes) > 1500:  # a matrix product per doubling would cost more than the walk
         closure = _closure([tuple(e) for e in edges.tolist()])
         return np.array(sorted(a * n + b for a, b in closure or ()), dtype=np.int64)
@@ -359,6 +361,30 @@ def _closure_codes(edges: np.ndarray, n: int) -> np.ndarray:
         return np.zeros(0, dtype=np.int64)
     a, b = np.nonzero(m)
     return nodes[a] * n + nodes[b]
+
+
+def _functional(sources: np.ndarray) -> bool:
+    """Whether no object occurs twice as a source (each has at most one successor: blocksworld's `on`)."""
+    ordered = np.sort(sources)
+    return not (ordered[1:] == ordered[:-1]).any()
+
+
+def _chain_closure(local: np.ndarray, nodes: np.ndarray, n: int) -> np.ndarray:
+    """`_closure_codes` of a relation where every object has at most one successor, by following all the chains
+    a link at a time (as many numpy steps as the longest chain has links: blocksworld hard, towers of up to a
+    hundred blocks, ~1 ms instead of ~6 ms of matrix squaring a greedy step). A cycle: empty, as a walk finds."""
+    succ = np.full(len(nodes), -1, dtype=np.int64)
+    succ[local[:, 0]] = local[:, 1]
+    starts, reached = local[:, 0], local[:, 1]
+    found = []
+    while len(starts):
+        if (starts == reached).any():  # back where it began: every chain into a cycle reaches it in time
+            return np.zeros(0, dtype=np.int64)
+        found.append(nodes[starts] * n + nodes[reached])
+        reached = succ[reached]
+        keep = reached >= 0
+        starts, reached = starts[keep], reached[keep]
+    return np.sort(np.concatenate(found))
 
 
 def _member(values: np.ndarray, sorted_set: np.ndarray) -> np.ndarray:

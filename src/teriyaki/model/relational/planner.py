@@ -48,6 +48,7 @@ class RelationalStream(PlanStream):
         graphs = p.graphs(task)
         visited = {self.state}
         start_goals = _unachieved(task, self.state)
+        paced_from = t0
         max_steps = p.max_steps if p.max_steps is not None else 5 * len(task.objects) + 20
         try:
             while True:
@@ -67,14 +68,21 @@ class RelationalStream(PlanStream):
                         and not self._on_course(task, start_goals, t0):
                     s.stop_reason = "policy-time"  # the search and the fallback go on from here
                     break
+                if p.policy_deadline is not None and s.model_actions == PACE_STEPS + 1 \
+                        and not self._fast_enough(task, paced_from):
+                    s.stop_reason = "policy-pace"  # the fallback takes over, with all the time left
+                    break
                 action = p.choose(graphs, self.state, visited)
                 if action is None:
                     s.stop_reason = "stalled"
                     break
                 s.model_actions += 1
+                if s.model_actions == 1:
+                    paced_from = time.perf_counter()  # the first step also fills the encoder's tables
                 yield self._emit(action, t0)
                 visited.add(self.state)
-            if not task.is_goal(self.state) and p.search and not self._cancelled:
+            # The value search costs a forward pass per state: too slow where the policy's own steps were
+            if not task.is_goal(self.state) and p.search and not self._cancelled and s.stop_reason != "policy-pace":
                 plan = p.value_search(task, graphs, self.state, s)
                 for a in plan or []:
                     if self._cancelled:
@@ -84,7 +92,8 @@ class RelationalStream(PlanStream):
                     yield self._emit(a, t0)
             s.reached_goal = task.is_goal(self.state)
             if not s.reached_goal and p.fallback is not None and not self._cancelled:
-                limit = p.fallback_time_limit
+                # after a few steps the policy has barely left the start: a restart from there would not differ
+                limit = None if s.stop_reason == "policy-pace" else p.fallback_time_limit
                 if p.deadline is not None:
                     limit = max(0.1, min(limit or float("inf"), p.deadline - time.perf_counter()))
                 yield from self._fallback(t0, limit)
@@ -105,6 +114,24 @@ class RelationalStream(PlanStream):
             return False
         now = time.perf_counter()
         return now + 1.25 * (now - t0) * left / done < deadline
+
+    def _fast_enough(self, task: Task, since: float) -> bool:
+        """Whether the policy, at the pace of its last `PACE_STEPS` steps, could take as many steps as FF's relaxed
+        plan from here has actions before the deadline. A relaxed plan is rarely longer than a real one, so a
+        policy that fails this cannot finish alone; handing the time to the fallback at once beats letting it run
+        to its share of the time (miconic hard p25: 150 ms a step against 988 relaxed actions; ff alone solves it
+        in 29 s, after the policy's 30 s it did not)."""
+        from ...planners.compiled_ff import make_ff  # noqa: PLC0415 (the kernel the fallback reuses, built once)
+
+        deadline = self.planner.deadline
+        if deadline is None:
+            return True
+        now = time.perf_counter()
+        h = make_ff(task)(self.state)
+        return now + (now - since) / PACE_STEPS * h < deadline
+
+
+PACE_STEPS = 5  # greedy steps timed before the pace check (plan-task only: it sets a policy deadline)
 
 
 def _unachieved(task: Task, state: int) -> int:
