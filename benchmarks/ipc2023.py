@@ -137,19 +137,20 @@ def val_check(domain: Path, task: Path, plan: Path) -> bool | None:
     return "Plan valid" in out
 
 
-def load_results(path: Path, key: tuple[str, ...] = ("task", "planner")) -> list[dict]:
-    """The rows, the first one per `key` only (two runs racing on a task may both append)."""
+def load_results(path: Path, key: tuple[str, ...] = ("task", "planner"), newest: bool = False) -> list[dict]:
+    """The rows, one per `key`: the first (two runs racing on a task may both append), or with `newest` the last
+    (a re-run on newer code appends a row that stands for the task from then on; the old one stays as history)."""
     if not path.exists():
         return []
-    rows, seen = [], set()
+    rows: dict[tuple, dict] = {}
     for line in path.read_text().splitlines():
         if line.strip():
             row = json.loads(line)
             k = tuple(row[f] for f in key)
-            if k not in seen:
-                seen.add(k)
-                rows.append(row)
-    return rows
+            if newest or k not in rows:
+                rows.pop(k, None)  # the newest row goes to the end, in the order rows were written
+                rows[k] = row
+    return list(rows.values())
 
 
 def bench(args: argparse.Namespace) -> None:

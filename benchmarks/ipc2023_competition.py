@@ -2,7 +2,7 @@
 here, beside the competitors' coverage at the same time limit on exactly the same tasks.
 
     python benchmarks/ipc2023_competition.py [--limit 60] [--every-easy-medium 2] [--every-hard 3] [--jobs 2]
-                                             [--splits easy medium hard] [--domains ...]
+                                             [--splits easy medium hard] [--domains ...] [--rerun]
     python benchmarks/ipc2023_competition.py --render
 
 Each (task, planner) is one process under `--limit` s and 8 GiB (benchmarks/ipc2023.py's `plan_one`: plan-task
@@ -48,13 +48,15 @@ def sample(domains: list[str], splits: list[str], every_em: int, every_hard: int
 
 
 def bench(args: argparse.Namespace) -> None:
-    done = {(r["task"], r["planner"]) for r in load_results(RESULTS)}
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                            text=True).stdout.strip() or None
+    # --rerun: a row from other code does not count as done; the new row then stands for the task (newest wins)
+    done = {(r["task"], r["planner"]) for r in load_results(RESULTS, newest=True)
+            if not (args.rerun and r.get("commit") != commit)}
     todo = [(d, t, p) for d, t in sample(args.domains, args.splits, args.every_easy_medium, args.every_hard)
             for p in args.planners if (str(t.relative_to(IPC)), p) not in done]
     lock = threading.Lock()
     RESULTS.parent.mkdir(parents=True, exist_ok=True)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip() or None
 
     def one(item: tuple[str, Path, str]) -> None:
         domain, task, planner = item
@@ -77,7 +79,7 @@ def rival_coverage(rivals: dict, tasks: list[str], limit: float) -> dict[str, in
 
 
 def render() -> None:
-    rows = [r for r in load_results(RESULTS)]
+    rows = load_results(RESULTS, newest=True)
     comp = json.loads((IPC / "competition_results.json").read_text())["tasks"]
     ref = {k: v for k, v in json.loads((IPC / "reference_costs.json").read_text()).items() if v}
     # C* = the best known cost: the reference, or a cheaper plan found here or by a competitor (satellite hard's
@@ -171,6 +173,8 @@ def main() -> None:
     ap.add_argument("--every-easy-medium", type=int, default=2)
     ap.add_argument("--every-hard", type=int, default=3)
     ap.add_argument("--jobs", type=int, default=1, help="runs in parallel (one core each)")
+    ap.add_argument("--rerun", action="store_true",
+                    help="run again the selected tasks whose rows come from another commit (the new rows count)")
     ap.add_argument("--render", action="store_true")
     args = ap.parse_args()
     if args.render:
