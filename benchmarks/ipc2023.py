@@ -146,7 +146,7 @@ def load_results(path: Path, key: tuple[str, ...] = ("task", "planner"), newest:
     for line in path.read_text().splitlines():
         if line.strip():
             row = json.loads(line)
-            k = tuple(row[f] for f in key)
+            k = tuple(row.get(f) for f in key)  # a field added later: None in older rows
             if newest or k not in rows:
                 rows.pop(k, None)  # the newest row goes to the end, in the order rows were written
                 rows[k] = row

@@ -77,3 +77,44 @@ def test_the_policy_as_preferred_operators_through_plan_task(tmp_path: Path) -> 
     assert out["solved"]
     plan = read_plan(tmp_path / "plan.1")
     assert validate(t, plan).valid
+
+
+def test_a_value_queue_with_the_true_distance_leads_the_search_and_a_random_one_cannot_break_it() -> None:
+    """The fourth queue, ordered by an outside value (lower is better): with the exact goal distance on the optimal
+    path (and a large value off it) the search is no longer than without; with random values it stays valid."""
+    task = ipc_task("blocksworld", name="p05")
+    optimal = bfs(task).plan
+    distance, s = {}, task.init
+    for i, a in enumerate(optimal):
+        distance[s] = len(optimal) - i
+        s = task.apply(s, a)
+    distance[s] = 0
+    plain = lazy_ff(task, time_limit=60)
+    guided = lazy_ff(task, time_limit=60, value=lambda s: distance.get(s, 1000.0))
+    assert guided.expanded <= plain.expanded and guided.stats["value_calls"] == guided.expanded
+    rng = random.Random(0)
+    noisy = lazy_ff(task, time_limit=60, value=lambda s: rng.random())
+    for result in (guided, noisy):
+        assert validate(task, [Step(a.name, a.args) for a in result.plan]).valid
+    once = lazy_ff(ipc_task("floortile", name="p03"), time_limit=60, value=lambda s: 0.0, value_share=0.0)
+    assert once.stats["value_calls"] == 1  # asked once (0 s spent <= 0), then never: its queue empties
+
+
+def test_the_policy_value_queue_through_plan_task(tmp_path: Path) -> None:
+    """plan-task --value-queue on a task the greedy policy does not solve alone writes a valid plan; the planner
+    hands ff the value head as `value` (a float per state) only when asked."""
+    domain, task = IPC / "sokoban" / "domain.pddl", IPC / "sokoban" / "testing" / "easy" / "p01.pddl"
+    if not task.exists():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    net, _ = load_numpy_relational(DK / "sokoban.dk")
+    planner = RelationalPlanner(net)
+    t = ipc_task("sokoban")
+    assert "value" not in planner.search_options(t, "ff")
+    planner.value_queue = True
+    assert isinstance(planner.search_options(t, "ff")["value"](t.init), float)
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "plan-task", str(DK / "sokoban.dk"), str(domain),
+                        str(task), str(tmp_path / "plan"), "--time-limit", "60", "--value-queue"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout.strip().splitlines()[-1])["solved"]
+    assert validate(t, read_plan(tmp_path / "plan.1")).valid

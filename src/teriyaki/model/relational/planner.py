@@ -166,6 +166,7 @@ class RelationalPlanner(Planner):
         # > 0: the `ff` fallback also takes the policy's `preferred_k` best actions in each state as preferred
         # operators, in a queue of their own (planners.lazy)
         self.preferred_k = 0
+        self.value_queue = False  # True: the `ff` fallback also keeps a queue ordered by the value head
         self._graphs: dict[int, TaskGraphs] = {}
 
     @classmethod
@@ -224,9 +225,9 @@ class RelationalPlanner(Planner):
 
     def search_options(self, task: Task, planner: str | None) -> dict:
         """Keyword arguments that put the policy inside the symbolic search `planner`, where it takes them."""
-        if planner != "ff" or self.preferred_k <= 0:
+        if planner != "ff":
             return {}
-        graphs, k = self.graphs(task), self.preferred_k
+        graphs, k, options = self.graphs(task), self.preferred_k, {}
 
         def best(state: int, actions: list[GroundAction]) -> set[int]:
             if not actions:
@@ -234,7 +235,14 @@ class RelationalPlanner(Planner):
             scores = np.asarray(self.action_scores(graphs, state, actions), dtype=np.float32)
             return {actions[i].id for i in np.argsort(-scores, kind="stable")[:k]}
 
-        return {"preferred": best}
+        def value(state: int) -> float:
+            return float(self.state_values(graphs, [state])[0])
+
+        if k > 0:
+            options["preferred"] = best
+        if self.value_queue:
+            options["value"] = value
+        return options
 
     def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64,
                      max_atoms: int = 200_000, deadline: float | None = None) -> list[float] | None:
