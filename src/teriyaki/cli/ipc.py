@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..ipc.config import IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE, LearnConfig
+from ..ipc.config import DEAD_ENDS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE, LearnConfig
 from .options import default_of, given, time_left
 
 LEARN_OPTIONS = ("teacher_time", "time_budget", "epochs", "hidden", "iterations", "workers", "seed", "threads")
@@ -60,6 +60,9 @@ def add_plan_task(sub: argparse._SubParsersAction) -> None:
     pt.add_argument("--policy-preferred", type=int, default=PREFERRED_K, metavar="K",
                     help="the ff fallback also takes the policy's K best actions per state as preferred operators, "
                     f"in a queue of their own (default {PREFERRED_K}; 0: FF's helpful actions only)")
+    pt.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=DEAD_ENDS,
+                    help="the greedy policy skips successors that the state equation (an LP) proves dead ends, in "
+                    f"tasks with resources that run out (default {'on' if DEAD_ENDS else 'off'})")
     pt.add_argument("--value-queue", action=argparse.BooleanOptionalAction, default=VALUE_QUEUE,
                     help="the ff fallback also keeps a queue of successors ordered by the policy's value head "
                     f"(default {'on' if VALUE_QUEUE else 'off'})")
@@ -74,7 +77,7 @@ def run_plan_task(args: argparse.Namespace) -> int:
                   time_limit=args.time_limit if left is None else left,
                   fallback=None if args.no_fallback else "ff", improve_time=args.improve_time,
                   improve_share_of=args.time_limit, preferred_k=args.policy_preferred,
-                  value_queue=args.value_queue)
+                  value_queue=args.value_queue, dead_ends=args.dead_ends)
     print(json.dumps({**r.__dict__, "plan_file": str(r.plan_file) if r.plan_file else None}))
     if not r.solved:
         print(f"teriyaki: no plan written: {r.stop_reason}{': ' + r.error if r.error else ''}", file=sys.stderr)

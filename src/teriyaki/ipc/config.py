@@ -34,4 +34,5 @@ class LearnConfig:
 TIME_LIMIT = 1800.0  # seconds, the competition's
 IMPROVE_TIME = 0.1  # share of the time limit for a second plan by ff from the initial state
 PREFERRED_K = 0  # the policy's best actions per state that ff's third queue takes (0: none); see docs/hard_sizes.md
+DEAD_ENDS = True  # whether the greedy policy skips successors the state equation proves dead (planners.deadends)
 VALUE_QUEUE = False  # whether ff also keeps a queue ordered by the policy's value head; see docs/hard_sizes.md

@@ -25,7 +25,7 @@ from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
 from ..planners import PLANNERS
 from ..planners.postprocess import eliminate_redundant
-from .config import IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE
+from .config import DEAD_ENDS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE
 
 
 @dataclass
@@ -48,7 +48,8 @@ class TaskResult:
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
               time_limit: float = TIME_LIMIT, fallback: str | None = "ff", improve_time: float = IMPROVE_TIME,
               improve_share_of: float | None = None, policy_share: float = 0.5,
-              preferred_k: int = PREFERRED_K, value_queue: bool = VALUE_QUEUE) -> TaskResult:
+              preferred_k: int = PREFERRED_K, value_queue: bool = VALUE_QUEUE,
+              dead_ends: bool = DEAD_ENDS) -> TaskResult:
     """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
     user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
     state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2, ... and the last one
@@ -56,7 +57,8 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     `policy_share` of the time left after loading, and beyond it only while its pace on the goal atoms says it will
     reach the goal in time; the search and the fallback go on from its last state. `preferred_k` > 0: the `ff`
     fallback takes the policy's k best actions per state as preferred operators too (a third queue); `value_queue`:
-    it also keeps a queue ordered by the policy's value head."""
+    it also keeps a queue ordered by the policy's value head. `dead_ends`: the greedy policy skips successors that
+    the state equation proves dead ends (`planners.deadends`)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up
@@ -70,7 +72,7 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     planner = RelationalPlanner(net, fallback=fallback, search_expansions=10**9,
                                 search_time_limit=min(remaining / 10, 60.0), fallback_time_limit=remaining / 2,
                                 deadline=deadline)
-    planner.preferred_k, planner.value_queue = preferred_k, value_queue
+    planner.preferred_k, planner.value_queue, planner.dead_ends = preferred_k, value_queue, dead_ends
     if fallback is not None:
         planner.policy_deadline = time.perf_counter() + policy_share * remaining
     stream = planner.plan(task)

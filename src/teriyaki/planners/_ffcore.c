@@ -360,9 +360,71 @@ nomem_nobuf:
     return PyErr_NoMemory();
 }
 
+/* reachable(state_bytes, out): out[op] = 1 for every operator whose preconditions the delete relaxation reaches
+ * from the state, else 0 (out: a writable buffer of n_ops bytes). Full propagation, no early stop: the
+ * state-equation dead-end test (deadends.py) takes only these operators into its LP. */
+static PyObject *ffcore_reachable(FFCore *s, PyObject *args) {
+    Py_buffer view, outv;
+    if (!PyArg_ParseTuple(args, "y*w*", &view, &outv)) return NULL;
+    if (outv.len < s->n_ops) {
+        PyBuffer_Release(&view);
+        PyBuffer_Release(&outv);
+        PyErr_SetString(PyExc_ValueError, "FFCore.reachable: out has fewer bytes than operators");
+        return NULL;
+    }
+    const uint8_t *bits = view.buf;
+    uint8_t *out = outv.buf;
+    int32_t n = s->n_atoms, top = 0;
+    memset(out, 0, (size_t)s->n_ops);
+    for (int32_t op = 0; op < s->n_ops; op++) s->unsat[op] = s->op_npre[op];
+    int32_t gen = ++s->generation; /* marks: atom reached (evaluate's later generations never collide) */
+    for (Py_ssize_t byte = 0; byte < view.len; byte++) {
+        uint8_t b = bits[byte];
+        while (b) {
+            int32_t a = (int32_t)(byte * 8 + __builtin_ctz(b));
+            b &= (uint8_t)(b - 1);
+            if (a < n && s->mark_atom[a] != gen) {
+                s->mark_atom[a] = gen;
+                s->stack[top++] = a;
+            }
+        }
+    }
+    for (int32_t i = 0; i < s->n_zero_pre; i++) {
+        int32_t op = s->zero_pre_ops[i];
+        out[op] = 1;
+        for (int32_t j = s->op_add_start[op]; j < s->op_add_start[op + 1]; j++) {
+            int32_t q = s->op_add[j];
+            if (s->mark_atom[q] != gen) {
+                s->mark_atom[q] = gen;
+                s->stack[top++] = q;
+            }
+        }
+    }
+    while (top > 0) { /* each atom is pushed once (marked first), so the stack never holds more than n */
+        int32_t a = s->stack[--top];
+        for (int32_t j = s->pre_of_start[a]; j < s->pre_of_start[a + 1]; j++) {
+            int32_t op = s->pre_of[j];
+            if (--s->unsat[op] != 0) continue;
+            out[op] = 1;
+            for (int32_t k = s->op_add_start[op]; k < s->op_add_start[op + 1]; k++) {
+                int32_t q = s->op_add[k];
+                if (s->mark_atom[q] != gen) {
+                    s->mark_atom[q] = gen;
+                    s->stack[top++] = q;
+                }
+            }
+        }
+    }
+    PyBuffer_Release(&view);
+    PyBuffer_Release(&outv);
+    Py_RETURN_NONE;
+}
+
 static PyMethodDef ffcore_methods[] = {
     {"evaluate", (PyCFunction)ffcore_evaluate, METH_O,
      "evaluate(state_bytes) -> (relaxed plan length, or -1 for a relaxed dead end; helpful owner ids)"},
+    {"reachable", (PyCFunction)ffcore_reachable, METH_VARARGS,
+     "reachable(state_bytes, out) -> None; out[op] = 1 where the relaxation reaches op's preconditions"},
     {NULL, NULL, 0, NULL},
 };
 

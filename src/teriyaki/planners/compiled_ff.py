@@ -44,9 +44,17 @@ class CompiledFF:
         goal = array("i", dict.fromkeys(atom_ids(task.goal.pos)))  # distinct, in order
         self._core = FFCore(self.n, pre_starts, pre_atoms, add_starts, add_atoms, array("i", owner), goal)
         self.goal_neg = task.goal.neg
+        self.n_ops = len(owner)
 
     def __call__(self, state: int) -> float:
         return self.evaluate(state)[0]
+
+    def reachable_operators(self, state: int) -> bytearray:
+        """One byte per relaxed operator (`relaxed_operators`' order): 1 where the delete relaxation reaches its
+        preconditions from `state`."""
+        out = bytearray(self.n_ops)
+        self._core.reachable(state.to_bytes(self.nbytes, "little"), out)
+        return out
 
     def evaluate(self, state: int) -> tuple[float, set[int]]:
         """FF's heuristic value of `state` (INF if the goal is relaxed-unreachable) and its helpful actions' ids."""

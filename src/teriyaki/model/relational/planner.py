@@ -132,6 +132,21 @@ class RelationalStream(PlanStream):
 
 
 PACE_STEPS = 5  # greedy steps timed before the pace check (plan-task only: it sets a policy deadline)
+# Above this many ground actions an LP per step costs too much (childsnack medium p15, 43,716 actions: 57 ms median)
+DEAD_END_MAX_ACTIONS = 50_000
+# tests without a dead end found, after which a task's test is switched off (spanner hard: the first at the 46th-52nd)
+DEAD_END_TRIAL = 100
+
+
+def _open(state: int, visited: set[int], test) -> bool:
+    """Whether the greedy policy may go to `state`: not visited, and not proven a dead end (a proven one joins
+    `visited`, so it is tested once)."""
+    if state in visited:
+        return False
+    if test is not None and test.dead_end(state):
+        visited.add(state)
+        return False
+    return True
 
 
 def _unachieved(task: Task, state: int) -> int:
@@ -167,7 +182,11 @@ class RelationalPlanner(Planner):
         # operators, in a queue of their own (planners.lazy)
         self.preferred_k = 0
         self.value_queue = False  # True: the `ff` fallback also keeps a queue ordered by the value head
+        # True: `choose` skips successors that the state equation proves dead ends (planners.deadends), in tasks
+        # with resources to run out of and at most DEAD_END_MAX_ACTIONS ground actions (an LP per step)
+        self.dead_ends = False
         self._graphs: dict[int, TaskGraphs] = {}
+        self._dead_end_tests: dict[int, tuple[Task, object]] = {}
 
     @classmethod
     def load(cls, path: str | Path, mask: bool = True, **kw) -> RelationalPlanner:
@@ -215,13 +234,37 @@ class RelationalPlanner(Planner):
         if not actions:
             return None
         scores = np.asarray(self.action_scores(graphs, state, actions), dtype=np.float32)
+        test = self.dead_end_test(task)
         best = int(scores.argmax())
-        if task.apply(state, actions[best]) not in visited:
+        if _open(task.apply(state, actions[best]), visited, test):
             return actions[best]
         for i in np.argsort(-scores, kind="stable"):  # ties: the earlier action, as argmax over a filtered list
-            if task.apply(state, actions[i]) not in visited:
+            if _open(task.apply(state, actions[i]), visited, test):
                 return actions[i]
         return None
+
+    def dead_end_test(self, task: Task):
+        """The state equation's dead-end test for `task` (a `StateEquation`), or None where it is off or does not
+        apply; built once per task."""
+        if not self.dead_ends:
+            return None
+        cached = self._dead_end_tests.get(id(task))
+        if cached is None or cached[0] is not task:
+            from ...planners.deadends import StateEquation  # noqa: PLC0415 (scipy: only where it is used)
+
+            test = None
+            if len(task.actions) <= DEAD_END_MAX_ACTIONS and StateEquation.applies_to(task):
+                try:
+                    test = StateEquation(task)
+                except TeriyakiError:  # highspy missing: the policy goes on without the test, as before it
+                    test = None
+            if len(self._dead_end_tests) > 64:
+                self._dead_end_tests.clear()
+            cached = self._dead_end_tests[id(task)] = (task, test)
+        test = cached[1]
+        if test is not None and test.calls >= DEAD_END_TRIAL and not test.found:
+            return None  # none on the way so far: the LPs cost more than they find here (miconic: no dead ends)
+        return test
 
     def search_options(self, task: Task, planner: str | None) -> dict:
         """Keyword arguments that put the policy inside the symbolic search `planner`, where it takes them."""
