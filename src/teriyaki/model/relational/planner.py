@@ -16,6 +16,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -23,6 +24,15 @@ from ...pddl import DomainModel, GroundAction, Task, TeriyakiError
 from ...planners.base import current_token
 from ..base import Planner, PlanStream, PlanSummary
 from .graph import TaskGraphs, collate
+
+if TYPE_CHECKING:
+    from ...planners.deadends import StateEquation
+
+PACE_STEPS = 5  # greedy steps timed before the pace check (plan-task only: it sets a policy deadline)
+# Above this many ground actions an LP per step costs too much (childsnack medium p15, 43,716 actions: 57 ms median)
+DEAD_END_MAX_ACTIONS = 50_000
+# tests without a dead end found, after which a task's test is switched off (spanner hard: the first at the 46th-52nd)
+DEAD_END_TRIAL = 100
 
 
 @dataclass
@@ -131,14 +141,7 @@ class RelationalStream(PlanStream):
         return now + (now - since) / PACE_STEPS * h < deadline
 
 
-PACE_STEPS = 5  # greedy steps timed before the pace check (plan-task only: it sets a policy deadline)
-# Above this many ground actions an LP per step costs too much (childsnack medium p15, 43,716 actions: 57 ms median)
-DEAD_END_MAX_ACTIONS = 50_000
-# tests without a dead end found, after which a task's test is switched off (spanner hard: the first at the 46th-52nd)
-DEAD_END_TRIAL = 100
-
-
-def _open(state: int, visited: set[int], test) -> bool:
+def _open(state: int, visited: set[int], test: StateEquation | None) -> bool:
     """Whether the greedy policy may go to `state`: not visited, and not proven a dead end (a proven one joins
     `visited`, so it is tested once)."""
     if state in visited:
@@ -243,14 +246,14 @@ class RelationalPlanner(Planner):
                 return actions[i]
         return None
 
-    def dead_end_test(self, task: Task):
+    def dead_end_test(self, task: Task) -> StateEquation | None:
         """The state equation's dead-end test for `task` (a `StateEquation`), or None where it is off or does not
         apply; built once per task."""
         if not self.dead_ends:
             return None
         cached = self._dead_end_tests.get(id(task))
         if cached is None or cached[0] is not task:
-            from ...planners.deadends import StateEquation  # noqa: PLC0415 (scipy: only where it is used)
+            from ...planners.deadends import StateEquation  # noqa: PLC0415 (highspy: only where it is used)
 
             test = None
             if len(task.actions) <= DEAD_END_MAX_ACTIONS and StateEquation.applies_to(task):
