@@ -360,6 +360,18 @@ nomem_nobuf:
     return PyErr_NoMemory();
 }
 
+/* Operator op is reached: mark it in out and push its add atoms not reached yet. */
+static inline void reach_op(FFCore *s, int32_t op, int32_t gen, uint8_t *out, int32_t *top) {
+    out[op] = 1;
+    for (int32_t k = s->op_add_start[op]; k < s->op_add_start[op + 1]; k++) {
+        int32_t q = s->op_add[k];
+        if (s->mark_atom[q] != gen) {
+            s->mark_atom[q] = gen;
+            s->stack[(*top)++] = q;
+        }
+    }
+}
+
 /* reachable(state_bytes, out): out[op] = 1 for every operator whose preconditions the delete relaxation reaches
  * from the state, else 0 (out: a writable buffer of n_ops bytes). Full propagation, no early stop: the
  * state-equation dead-end test (deadends.py) takes only these operators into its LP. */
@@ -389,31 +401,11 @@ static PyObject *ffcore_reachable(FFCore *s, PyObject *args) {
             }
         }
     }
-    for (int32_t i = 0; i < s->n_zero_pre; i++) {
-        int32_t op = s->zero_pre_ops[i];
-        out[op] = 1;
-        for (int32_t j = s->op_add_start[op]; j < s->op_add_start[op + 1]; j++) {
-            int32_t q = s->op_add[j];
-            if (s->mark_atom[q] != gen) {
-                s->mark_atom[q] = gen;
-                s->stack[top++] = q;
-            }
-        }
-    }
+    for (int32_t i = 0; i < s->n_zero_pre; i++) reach_op(s, s->zero_pre_ops[i], gen, out, &top);
     while (top > 0) { /* each atom is pushed once (marked first), so the stack never holds more than n */
         int32_t a = s->stack[--top];
-        for (int32_t j = s->pre_of_start[a]; j < s->pre_of_start[a + 1]; j++) {
-            int32_t op = s->pre_of[j];
-            if (--s->unsat[op] != 0) continue;
-            out[op] = 1;
-            for (int32_t k = s->op_add_start[op]; k < s->op_add_start[op + 1]; k++) {
-                int32_t q = s->op_add[k];
-                if (s->mark_atom[q] != gen) {
-                    s->mark_atom[q] = gen;
-                    s->stack[top++] = q;
-                }
-            }
-        }
+        for (int32_t j = s->pre_of_start[a]; j < s->pre_of_start[a + 1]; j++)
+            if (--s->unsat[s->pre_of[j]] == 0) reach_op(s, s->pre_of[j], gen, out, &top);
     }
     PyBuffer_Release(&view);
     PyBuffer_Release(&outv);
