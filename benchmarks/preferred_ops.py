@@ -101,6 +101,9 @@ def render() -> None:
             times = [_row(mine, t, n)["first_plan_s"] for t in both]
             cells += [str(solved), f"{statistics.mean(times):.1f}" if times else "-"]
         lines.append(f"| {domain} | {split} | {len(tasks)} | {mine[0]['limit_s']:g} | " + " | ".join(cells) + " |")
+    lines += ["", "The code each variant's rows ran on (rows from before rows named their commit: `earlier`):"]
+    lines += [f"- {n}: " + ", ".join(sorted({r.get('commit') or 'earlier' for r in rows if variant(r) == n}))
+              for n in names]
     atomic_write_text(DOC, "\n".join(lines) + "\n")
     print("\n".join(lines))
 
