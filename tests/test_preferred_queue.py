@@ -3,6 +3,7 @@ and plan-task's --policy-preferred, which puts the relational policy there."""
 
 from __future__ import annotations
 
+import functools
 import json
 import random
 import subprocess
@@ -21,6 +22,12 @@ from teriyaki.planners.lazy import lazy_ff
 DK = Path(__file__).resolve().parents[1] / "trained" / "ipc2023"
 
 
+@functools.cache
+def _optimal(domain: str, name: str) -> tuple:
+    """bfs's plan (a shortest one), computed once for the tests below: ~8 s on blocksworld p05."""
+    return tuple(bfs(ipc_task(domain, name=name)).plan)
+
+
 @pytest.mark.parametrize("domain", ["blocksworld", "childsnack", "sokoban", "spanner"])
 def test_an_empty_outside_source_changes_nothing(domain: str) -> None:
     """An empty third queue is skipped: the search is FD's two-queue lazy search, state for state."""
@@ -33,7 +40,7 @@ def test_an_empty_outside_source_changes_nothing(domain: str) -> None:
 
 def test_a_perfect_outside_source_leads_the_search_and_a_bad_one_cannot_break_it() -> None:
     task = ipc_task("blocksworld", name="p05")
-    optimal = bfs(task).plan
+    optimal = _optimal("blocksworld", "p05")
     on_path = {}
     s = task.init
     for a in optimal:
@@ -83,7 +90,7 @@ def test_a_value_queue_with_the_true_distance_leads_the_search_and_a_random_one_
     """The fourth queue, ordered by an outside value (lower is better): with the exact goal distance on the optimal
     path (and a large value off it) the search is no longer than without; with random values it stays valid."""
     task = ipc_task("blocksworld", name="p05")
-    optimal = bfs(task).plan
+    optimal = _optimal("blocksworld", "p05")
     distance, s = {}, task.init
     for i, a in enumerate(optimal):
         distance[s] = len(optimal) - i
