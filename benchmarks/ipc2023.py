@@ -137,6 +137,13 @@ def val_check(domain: Path, task: Path, plan: Path) -> bool | None:
     return "Plan valid" in out
 
 
+def head_commit() -> str | None:
+    """The short hash of the checkout's HEAD, which a benchmark row names (rows of a resumed run may come from
+    other code); None outside a git checkout."""
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
+                          text=True).stdout.strip() or None
+
+
 def load_results(path: Path, key: tuple[str, ...] = ("task", "planner"), newest: bool = False) -> list[dict]:
     """The rows, one per `key`: the first (two runs racing on a task may both append), or with `newest` the last
     (a re-run on newer code appends a row that stands for the task from then on; the old one stays as history)."""

@@ -18,14 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from ipc2023 import DOMAINS, IPC, load_results, plan_one  # noqa: E402
+from ipc2023 import DOMAINS, IPC, head_commit, load_results, plan_one  # noqa: E402
 
 from teriyaki.atomic import atomic_write_text  # noqa: E402
 
@@ -48,8 +47,7 @@ def sample(domains: list[str], splits: list[str], every_em: int, every_hard: int
 
 
 def bench(args: argparse.Namespace) -> None:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip() or None
+    commit = head_commit()
     # --rerun: a row from other code does not count as done; the new row then stands for the task (newest wins)
     done = {(r["task"], r["planner"]) for r in load_results(RESULTS, newest=True)
             if not (args.rerun and r.get("commit") != commit)}

@@ -18,14 +18,13 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 import threading
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from ipc2023 import IPC, plan_one  # noqa: E402
+from ipc2023 import IPC, head_commit, plan_one  # noqa: E402
 from ipc2023 import load_results as load_rows  # noqa: E402
 
 from teriyaki.atomic import atomic_write_text  # noqa: E402
@@ -51,8 +50,7 @@ def variant(row: dict) -> str:
 
 
 def bench(args: argparse.Namespace) -> None:
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
-                            text=True).stdout.strip() or None
+    commit = head_commit()
     done = {(r["task"], r["k"], bool(r.get("value"))) for r in load_results(RESULTS)
             if not (args.rerun and r.get("commit") != commit)}
     variants = [(k, False) for k in args.k] + ([(0, True)] if args.value else [])

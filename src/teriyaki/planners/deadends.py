@@ -47,7 +47,6 @@ class StateEquation:
         self.pre_atoms = np.fromiter((p for a in actions for p in a.pre_atoms), dtype=np.int64,
                                      count=sum(pre_counts))
         self.pre_owner = np.repeat(np.arange(len(actions)), pre_counts)
-        self.pre_count = np.array(pre_counts, dtype=np.int64)
         starts, index, value, add_atom, add_owner = [0], [], [], [], []
         for a in actions:  # one column per action: its change(a, p) for every atom it can change
             pre, adds = set(a.pre_atoms), set(a.add_atoms)
