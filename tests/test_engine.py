@@ -118,9 +118,9 @@ def test_states_are_hashable_ints_and_round_trip(task: Task) -> None:
     assert len({s, task.init, s}) == 2
 
 
-@pytest.mark.parametrize("requirement", [":fluents", ":durative-actions", ":derived-predicates"])
+@pytest.mark.parametrize("requirement", [":fluents", ":durative-actions", ":timed-initial-literals"])
 def test_unsupported_requirement_is_named(requirement: str) -> None:
     text = DOMAIN.replace(":strips :typing", f":strips {requirement} :typing")
     with pytest.raises(PDDLError) as e:
         load_domain_text(text, "toy.pddl")
-    assert "toy.pddl" in str(e.value) and "\n" not in str(e.value)
+    assert "toy.pddl" in str(e.value) and "\n" not in str(e.value) and requirement in str(e.value)

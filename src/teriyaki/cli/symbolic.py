@@ -32,7 +32,8 @@ def run_validate(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps({"plan": str(args.plan), **result.to_dict()}))
     elif result.valid:
-        print(f"Plan valid ({result.steps} steps)")
+        print(f"Plan valid ({result.steps} steps, cost {result.cost:g})" if task.metric else
+              f"Plan valid ({result.steps} steps)")
     else:
         print(f"Plan invalid: {result.failure}")
     return 0 if result.valid else 1
@@ -81,7 +82,8 @@ def run_solve(args: argparse.Namespace) -> int:
     if args.output:
         write_plan(args.output, result.plan)
     kernel = f", {result.stats['kernel']} FF kernel" if "kernel" in result.stats else ""
-    print(f"{args.planner}: {len(result.plan)} steps, {result.seconds:.3f} s, {result.expanded} expanded{kernel}",
+    cost = f", cost {result.cost:g}" if task.metric else ""
+    print(f"{args.planner}: {len(result.plan)} steps{cost}, {result.seconds:.3f} s, {result.expanded} expanded{kernel}",
           file=sys.stderr)
     return 0
 

@@ -60,11 +60,11 @@ class GroundAction:
     """One applicable-in-principle instance of an action schema."""
 
     __slots__ = ("id", "name", "args", "pre_formula", "pre_atoms", "plain", "add_atoms", "del_atoms",
-                 "cond_effects", "pre", "add", "delete", "_trigger_mask", "_triggered", "_always")
+                 "cond_effects", "cost", "pre", "add", "delete", "_trigger_mask", "_triggered", "_always")
 
     def __init__(self, id: int, name: str, args: tuple[str, ...], pre_formula: tuple, add_atoms: tuple[int, ...],
-                 del_atoms: tuple[int, ...], cond_effects: list[CondEffect]) -> None:
-        self.id, self.name, self.args, self.pre_formula = id, name, args, pre_formula
+                 del_atoms: tuple[int, ...], cond_effects: list[CondEffect], cost: float = 1) -> None:
+        self.id, self.name, self.args, self.pre_formula, self.cost = id, name, args, pre_formula, cost
         self.add_atoms, self.del_atoms, self.cond_effects = add_atoms, del_atoms, cond_effects
         parts = (pre_formula[1] if pre_formula[0] == "and" else (pre_formula,)) if pre_formula != GTRUE else ()
         self.pre_atoms = tuple(c[1] for c in parts if c[0] == "atom")
@@ -99,7 +99,7 @@ class GroundAction:
 
     def __getstate__(self) -> dict:  # pickling keeps the index tuples only; masks are rebuilt on use
         return {k: getattr(self, k) for k in ("id", "name", "args", "pre_formula", "add_atoms", "del_atoms",
-                                              "cond_effects")}
+                                              "cond_effects", "cost")}
 
     def __setstate__(self, state: dict) -> None:
         GroundAction.__init__(self, **state)
@@ -118,11 +118,17 @@ def _mask(ids: tuple[int, ...]) -> int:
     return m
 
 
-class ActionGrounder:
-    """Grounds schemas into `GroundAction`s over an atom table; STRIPS-like schemas take a fast path."""
+CostOf = Callable[[ActionSchema, dict[str, str]], float | None]  # None: the cost is undefined, no action
 
-    def __init__(self, grounder: Grounder, atom_id: Callable[[tuple[str, ...]], int]) -> None:
+
+class ActionGrounder:
+    """Grounds schemas into `GroundAction`s over an atom table; STRIPS-like schemas take a fast path. `cost_of`
+    gives a ground action's cost from its schema and binding (default: 1 for every action)."""
+
+    def __init__(self, grounder: Grounder, atom_id: Callable[[tuple[str, ...]], int],
+                 cost_of: CostOf | None = None) -> None:
         self.g, self.atom_id = grounder, atom_id
+        self.cost_of = cost_of or (lambda schema, binding: 1)
 
     def ground(self, schema: ActionSchema, actions: list[GroundAction]) -> None:
         """Append the ground actions of `schema` (those whose static preconditions hold) to `actions`."""
@@ -152,10 +158,13 @@ class ActionGrounder:
                 if holds == negated:
                     break
             else:
+                cost = self.cost_of(schema, b)
+                if cost is None:
+                    continue
                 add = sorted({atom_id((p, *[b.get(a, a) for a in args])) for p, args in adds})
                 delete = sorted({atom_id((p, *[b.get(a, a) for a in args])) for p, args in dels})
                 actions.append(GroundAction(len(actions), schema.name, tuple(b[p] for p in params), _and(parts),
-                                            tuple(add), tuple(delete), []))
+                                            tuple(add), tuple(delete), [], cost))
 
     def _ground_general(self, schema: ActionSchema, actions: list[GroundAction]) -> None:
         g = self.g
@@ -165,7 +174,8 @@ class ActionGrounder:
         effect_plans = [(e, [p for p in params if p in _variables(e)], {}) for e in schema.effects]
         for b in g.bindings(schema.parameters, schema.precondition, {}):
             pre = g.ground(schema.precondition, b)
-            if pre == GFALSE:
+            cost = self.cost_of(schema, b)
+            if pre == GFALSE or cost is None:
                 continue
             add: set[int] = set()
             delete: set[int] = set()
@@ -184,7 +194,7 @@ class ActionGrounder:
             effects = [CondEffect(Condition(c), a, d) for c, (a, d) in conditional.items()]
             args = tuple(b[p] for p in params)
             actions.append(GroundAction(len(actions), schema.name, args, pre, tuple(sorted(add)),
-                                        tuple(sorted(delete)), effects))
+                                        tuple(sorted(delete)), effects, cost))
 
     def _ground_effect(self, e: Effect, b: dict[str, str]) -> list[tuple[tuple, int]]:
         out = []

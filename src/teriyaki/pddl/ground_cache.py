@@ -25,7 +25,7 @@ MAX_ACTIONS = 50_000  # larger tasks are not stored (the file would be tens of M
 MIN_SECONDS = 0.02  # nor tasks that ground faster than this (reading would not pay for writing)
 MAX_BYTES = 8 << 20  # nor files larger than this: with MAX_FILES, at most 256 MB of cache (MACRO: 0.3 MB)
 MAX_FILES = 32
-_SOURCES = ("actions.py", "grounding.py", "task.py", "lifted.py", "init_only.py", "ground_cache.py")
+_SOURCES = ("actions.py", "grounding.py", "task.py", "lifted.py", "init_only.py", "ground_cache.py", "axioms.py")
 _code_hash: bytes | None = None
 
 
@@ -36,8 +36,8 @@ def cache_key(domain_text: str, key: tuple) -> str:
     if _code_hash is None:
         here = Path(__file__).parent
         _code_hash = hashlib.sha256(b"".join((here / name).read_bytes() for name in _SOURCES)).digest()
-    objects, static, init_only = key
-    text = repr((objects, sorted(static), sorted(init_only))).encode()
+    objects, static, init_only, costs = key
+    text = repr((objects, sorted(static), sorted(init_only), costs)).encode()
     return hashlib.sha256(_code_hash + domain_text.encode() + b"\x00" + text).hexdigest()[:32]
 
 
@@ -56,8 +56,8 @@ def load_grounding(stem: str) -> tuple[list[tuple[str, ...]], list[GroundAction]
             effect = CondEffect.__new__(CondEffect)
             effect.cond, effect.add, effect.delete = cond, add, delete
             shared.append(effect)
-        actions = [GroundAction(i, name, args, pre, add, delete, [shared[j] for j in ce])
-                   for i, (name, args, pre, add, delete, ce) in enumerate(rows)]
+        actions = [GroundAction(i, name, args, pre, add, delete, [shared[j] for j in ce], cost)
+                   for i, (name, args, pre, add, delete, ce, cost) in enumerate(rows)]
         return [tuple(a) for a in atoms], actions
     except Exception:  # noqa: BLE001 (a broken or foreign file: ground instead)
         return None
@@ -75,7 +75,7 @@ def save_grounding(stem: str, atoms: list[tuple[str, ...]], actions: list[Ground
         for e in a.cond_effects:
             t = (e.cond.pos, e.cond.neg, e.cond.rest, e.add, e.delete)
             ce.append(index.setdefault(t, len(index)))
-        rows.append((a.name, a.args, a.pre_formula, a.add_atoms, a.del_atoms, tuple(ce)))
+        rows.append((a.name, a.args, a.pre_formula, a.add_atoms, a.del_atoms, tuple(ce), a.cost))
     try:
         data = marshal.dumps((atoms, list(index), rows))
         if len(data) > MAX_BYTES:

@@ -1,6 +1,9 @@
 """The lifted PDDL model every other module walks: atoms, connectives, quantifiers, flat effects, action
-schemas, domains and problems (small and immutable; `syntax.py` builds them from the `pddl` library's parse,
-`quick_problem.py` from the common problem shape without it)."""
+schemas with their costs, derived predicates (axioms), domains and problems (small and immutable;
+`read_domain.py` and `read_problem.py` build them).
+
+Names are lower case (PDDL is case-insensitive). A type is a declared name or a union written
+`(either a b)`: `type_members` splits it, so no registry of unions is needed."""
 
 from __future__ import annotations
 
@@ -10,9 +13,20 @@ SUPPORTED_REQUIREMENTS = frozenset(
     {
         "strips", "typing", "equality", "negative-preconditions", "disjunctive-preconditions",
         "conditional-effects", "universal-preconditions", "existential-preconditions",
-        "quantified-preconditions", "adl",
+        "quantified-preconditions", "adl", "derived-predicates", "action-costs",
     }
 )
+
+
+def type_members(t: str) -> tuple[str, ...]:
+    """The types a type name stands for: itself, or the members of `(either a b ...)`."""
+    return tuple(t[8:-1].split()) if t.startswith("(either ") else (t,)
+
+
+def either(types: list[str]) -> str:
+    """The name of the union of `types` (one type: its own name)."""
+    members = sorted(dict.fromkeys(types))
+    return members[0] if len(members) == 1 else "(either " + " ".join(members) + ")"
 
 
 # ---------------------------------------------------------------- formulas (lifted)
@@ -99,14 +113,29 @@ class Effect:
     is_add: bool
 
 
+# A cost term of an action: a number, or a static function of objects and parameters ("road-length", ("?a", "?b")).
+CostTerm = float | int | tuple[str, tuple[str, ...]]
+
+
 @dataclass(frozen=True)
 class ActionSchema:
-    """A lifted action: typed parameters, precondition and effects as parsed."""
+    """A lifted action: typed parameters, precondition, effects, and the terms its `(increase (total-cost) ...)`
+    effects add (empty: cost 0 where the task has a metric, 1 where it has none)."""
 
     name: str
     parameters: tuple[tuple[str, str], ...]
     precondition: Formula
     effects: tuple[Effect, ...]
+    cost: tuple[CostTerm, ...] = ()
+
+
+@dataclass(frozen=True)
+class Axiom:
+    """A derived-predicate rule `(:derived (pred ?x ...) body)`: the atom holds wherever the body does."""
+
+    pred: str
+    parameters: tuple[tuple[str, str], ...]
+    body: Formula
 
 
 @dataclass
@@ -121,6 +150,9 @@ class DomainModel:
     actions: dict[str, ActionSchema]
     file: str | None = None
     text: str = field(default="", repr=False)
+    axioms: tuple[Axiom, ...] = ()
+    functions: dict[str, tuple[str, ...]] = field(default_factory=dict)  # numeric function -> argument types
+    warnings: tuple[str, ...] = ()  # what was read anyway (requirements used but not declared, ...)
     # Ground actions depend only on the objects and static facts, so problems that share them
     # (a generated data set, the paper's test set) share one grounding. Filled by `Task`.
     grounding_cache: dict = field(default_factory=dict, repr=False, compare=False)
@@ -137,3 +169,5 @@ class ProblemModel:
     goal: Formula
     file: str | None = None
     text: str = field(default="", repr=False)
+    functions: dict[tuple[str, ...], float] = field(default_factory=dict)  # (f, obj, ...) -> value from :init
+    metric: bool = False  # `(:metric minimize (total-cost))`: costs count, not steps

@@ -1,12 +1,5 @@
-"""The `pddl` library's parsers, with their lark tables cached on disk; parsed domains cached too.
-
-Building a lark LALR parser from the PDDL grammar takes ~0.1 s, and a process needs two (domain,
-problem): a fifth of a cold `teriyaki solve`. Lark can cache the tables (`cache=PATH`, keyed inside the
-file by a hash of the grammar and the options, so a new grammar or lark version just rebuilds them).
-The library builds its `Lark` inside `BaseParser.__init__`; this module does the same with the cache
-on, and falls back to the library's own constructor if anything about that differs.
-A parsed domain is also kept, pickled, under the hash of its text and of the code that converts it
-(`domain_cache_get` / `domain_cache_put`): the paper's MACRO domain takes ~60 ms to parse, 0.5 ms to load.
+"""Parsed domains kept on disk between processes, pickled under the hash of their text and of the reader's
+code (`domain_cache_get` / `domain_cache_put`).
 `TERIYAKI_CACHE_DIR` moves the cache (default `$XDG_CACHE_HOME/teriyaki` or `~/.cache/teriyaki`);
 `TERIYAKI_CACHE_DIR=off` turns it off.
 """
@@ -34,30 +27,10 @@ def cache_dir() -> Path | None:
     return base if os.access(base, os.W_OK) else None
 
 
-def new_parser(kind: type):
-    """An instance of the library's `DomainParser` or `ProblemParser` whose lark tables come from the cache."""
-    folder = cache_dir()
-    if folder is None:
-        return kind()
-    try:
-        from lark import Lark, Transformer  # noqa: PLC0415 (only when a parser is built: a cold start may need none)
-        from lark import __version__ as lark_version  # noqa: PLC0415
-        from pddl.parser.base import GRAMMAR_FILE, PARSERS_DIRECTORY  # noqa: PLC0415
-
-        parser = kind.__new__(kind)
-        Transformer.__init__(parser)
-        parser._transformer = kind.transformer_cls()
-        parser._parser = Lark(GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY],
-                              start=kind.start_symbol, transformer=parser._transformer,
-                              cache=str(folder / f"lark-{kind.start_symbol}-{lark_version}.cache"))
-        return parser
-    except Exception:  # noqa: BLE001 (another pddl version, an unreadable cache: build it the library's way)
-        return kind()
-
-
-# The converter's and the model's sources are part of the cache key (a changed converter or model class must
-# not read old pickles); named by path so that this module, which they import, does not import them back.
-CONVERTER_SOURCES = tuple(Path(__file__).with_name(name) for name in ("library_syntax.py", "lifted.py"))
+# The reader's and the model's sources are part of the cache key (a changed reader or model class must not
+# read old pickles); named by path so that this module, which they import, does not import them back.
+CONVERTER_SOURCES = tuple(Path(__file__).with_name(name) for name in (
+    "sexpr.py", "read_common.py", "read_domain.py", "lifted.py"))
 
 
 def _domain_cache_file(text: str) -> Path | None:

@@ -1,20 +1,25 @@
-"""Reading PDDL into the lifted model (`lifted.py`): domains from the disk cache or the `pddl` library,
-problems by `quick_problem` or the library (`library_syntax.py`, imported only when needed: lark is ~85 ms
-of a cold process).
+"""Reading PDDL into the lifted model (`lifted.py`): domains by `read_domain` (or from the disk cache of
+parsed domains), problems by `read_problem`.
 
-The form is deliberately tiny (atoms, connectives, quantifiers, flat effects) so that grounding,
-simulation and validation all walk one representation. Every construct we do not support is
-rejected, with the file and line of the offending token.
+The model is deliberately small (atoms, connectives, quantifiers, flat effects, costs, axioms) so that
+grounding, simulation and validation all walk one representation. Every construct we do not support is
+refused with the file and line of the offending form; what is read anyway (a requirement used but not
+declared) is said once per domain on stderr, as Fast Downward does.
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 from .errors import PDDLError, TeriyakiError
 from .lifted import DomainModel, ProblemModel
 from .parsers import domain_cache_get, domain_cache_put
-from .quick_problem import read_problem
+from .read_domain import read_domain
+from .read_problem import read_problem
+
+log = logging.getLogger("teriyaki.pddl")
+_warned: set[tuple[str | None, str]] = set()
 
 # ---------------------------------------------------------------- loading
 
@@ -32,37 +37,32 @@ def read_text(path: str | Path) -> str:
 def problem_files(folder: str | Path) -> list[Path]:
     """The problem files of a folder in name order: `*.pddl`, less a `domain*.pddl` kept beside them."""
     folder = Path(folder)
-    files = sorted(f for f in folder.glob("*.pddl") if not f.name.startswith("domain"))
+    files = sorted(f for f in folder.glob("*.pddl") if not f.name.lower().startswith("domain")
+                   and not f.name.lower().endswith("-domain.pddl"))
     if not files:
         raise TeriyakiError(f"{folder}: no problem files (*.pddl)")
     return files
 
 
 def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
-    """Parse domain text (with the `pddl` library), or read it from the cross-process cache when the same
-    text was parsed before."""
+    """Parse domain text, or read it from the cross-process cache when the same text was parsed before."""
     file = str(file) if file is not None else None
-    cached = domain_cache_get(text)
-    if cached is not None:
-        cached.file = file
-        return cached
-    from .library_syntax import parse_domain  # noqa: PLC0415 (lark: only when the cache cannot answer)
-
-    model = parse_domain(text, file)
-    domain_cache_put(text, model)
+    model = domain_cache_get(text)
+    if model is not None:
+        model.file = file
+    else:
+        model = read_domain(text, file)
+        domain_cache_put(text, model)
+    for w in model.warnings:
+        if (file, w) not in _warned:  # once per file and process
+            _warned.add((file, w))
+            log.warning("%s: warning: %s", file or "<domain>", w)
     return model
 
 
 def load_problem_text(text: str, domain: DomainModel, file: str | Path | None = None) -> ProblemModel:
-    """Parse problem text against `domain` (objects typed, facts checked against its predicates): the common
-    shape by `quick_problem` (~10x faster), the rest, and every error, by the `pddl` library."""
-    file = str(file) if file is not None else None
-    quick = read_problem(text, domain, file)
-    if quick is not None:
-        return quick
-    from .library_syntax import parse_problem  # noqa: PLC0415 (lark: only for the shapes quick_problem leaves)
-
-    return parse_problem(text, domain, file)
+    """Parse problem text against `domain` (objects typed, facts checked against its predicates)."""
+    return read_problem(text, domain, str(file) if file is not None else None)
 
 
 def load_domain(path: str | Path) -> DomainModel:

@@ -15,15 +15,16 @@ import copy
 import dataclasses
 import gc
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import NewType
 
 from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
+from .axioms import AxiomEvaluator, axiom_predicates
 from .ground_cache import cache_key, load_grounding, save_grounding
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
 from .init_only import init_only_atoms, init_only_predicates
-from .lifted import And, Atom, DomainModel, Eq, Formula, Not, ProblemModel
+from .lifted import ActionSchema, And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, type_members
 from .syntax import load_domain, load_problem
 
 State = NewType("State", int)
@@ -38,12 +39,16 @@ class Task:
         self.objects: dict[str, str] = {**domain.constants, **problem.objects}
         self.objects_of_type = _objects_of_type(self.objects, domain.types)
         changed = {e.atom.pred for a in domain.actions.values() for e in a.effects}
-        self.static_predicates = set(domain.predicates) - changed
+        self.derived_predicates = axiom_predicates(domain.axioms)
+        self.static_predicates = set(domain.predicates) - changed - self.derived_predicates
         self.static_facts = {(a.pred, *a.args) for a in problem.init if a.pred in self.static_predicates}
-        self.init_only = init_only_atoms(domain, self.static_predicates)
+        self.init_only = init_only_atoms(domain, self.static_predicates | self.derived_predicates)
         init_dependent = init_only_predicates(domain, self.init_only)
         self.init_only_facts = frozenset((a.pred, *a.args) for a in problem.init if a.pred in init_dependent)
-        key = (tuple(self.objects.items()), frozenset(self.static_facts), self.init_only_facts)
+        # Costs count where the problem asks for them (`:metric minimize (total-cost)`), as in FD and VAL.
+        self.metric = problem.metric
+        costs = tuple(sorted(problem.functions.items())) if problem.metric else None
+        key = (tuple(self.objects.items()), frozenset(self.static_facts), self.init_only_facts, costs)
         shared = domain.grounding_cache.get(key)
         if shared is None:
             if len(domain.grounding_cache) >= 16:
@@ -54,12 +59,16 @@ class Task:
         self.action_index = shared.action_index
         self._generator = shared.generator
         self._successors = shared.successor_cache
+        self.axioms: AxiomEvaluator | None = shared.axioms
+        if self.axioms is not None:  # derived atoms are recomputed after every action
+            self.apply = self._apply_and_derive  # type: ignore[method-assign]
         # Problem-specific atoms (init/goal facts no action mentions) extend a copy of the shared table.
         self.atoms: list[tuple[str, ...]] = list(shared.atoms)
         self.atom_index: dict[tuple[str, ...], int] = dict(shared.atom_index)
         self.grounder = Grounder(self.static_predicates, shared.static_index, self.objects_of_type, self.atom_id)
-        self.init = State(sum(1 << self.atom_id((a.pred, *a.args)) for a in sorted(problem.init, key=str)
-                              if a.pred not in self.static_predicates))
+        init = sum(1 << self.atom_id((a.pred, *a.args)) for a in sorted(problem.init, key=str)
+                   if a.pred not in self.static_predicates)
+        self.init = State(self.axioms.derive(init) if self.axioms else init)
         self.goal = Condition(self.grounder.ground(problem.goal, {}))
 
     @classmethod
@@ -108,6 +117,9 @@ class Task:
                 delete |= ce.delete
         return State((state & ~delete) | add)
 
+    def _apply_and_derive(self, state: int, action: GroundAction) -> State:
+        return State(self.axioms.derive(Task.apply(state, action)))
+
     def successor_states(self, state: int) -> tuple[int, ...]:
         """Distinct successor states, in action order, memoised: problems that share objects and static
         facts share the cache (a data set or a test set explores one state space again and again)."""
@@ -145,13 +157,14 @@ class Task:
         return out
 
     def state_from_facts(self, facts: Iterable[tuple[str, ...]]) -> State:
-        """The state in which exactly these fluent facts hold (static facts are checked, not stored)."""
+        """The state in which exactly these fluent facts hold (static facts are checked, not stored; derived atoms
+        are recomputed from the others)."""
         s = 0
         for f in facts:
             if f[0] in self.static_predicates:
                 continue
             s |= 1 << self.atom_id(tuple(f))
-        return State(s)
+        return State(self.axioms.derive(s) if self.axioms else s)
 
     def holds(self, state: int, atom: tuple[str, ...]) -> bool:
         """Whether fact `atom` (static or fluent) holds in `state`."""
@@ -216,15 +229,53 @@ def _show(f: Formula, b: dict[str, str]) -> str:
 
 
 def _objects_of_type(objects: dict[str, str], types: dict[str, str | None]) -> dict[str, list[str]]:
+    """The objects of every type, its subtypes' included; every object is an `object`; an object or type of type
+    `(either a b)` belongs to a and b (and their ancestors), and a union named in a declaration lists its members'."""
     out: dict[str, list[str]] = {t: [] for t in types}
     out["object"] = []
     for o, t in objects.items():
-        seen = set()
-        while t is not None and t not in seen:
-            seen.add(t)
-            out.setdefault(t, []).append(o)
-            t = types.get(t, "object") if t != "object" else None
+        seen: set[str] = set()
+        stack = [t]
+        while stack:
+            u = stack.pop()
+            if u is None or u in seen:
+                continue
+            seen.add(u)
+            out.setdefault(u, []).append(o)
+            if u.startswith("(either "):
+                stack.extend(type_members(u))
+            elif u != "object":
+                stack.append(types.get(u) or "object")
+        if "object" not in seen:
+            out["object"].append(o)
+    for u in types:  # a union the domain names holds its members' objects
+        if u.startswith("(either "):
+            out[u] = list(dict.fromkeys(o for m in type_members(u) for o in out.get(m, ())))
     return out
+
+
+def _cost_function(task: Task) -> Callable[[ActionSchema, dict[str, str]], float | None] | None:
+    """A ground action's cost: with a metric, the sum of its schema's total-cost terms (static function values
+    from :init; none: 0); without one, 1 (plan length), as Fast Downward and VAL count. None where a term has no
+    value in :init: such an action is not grounded (VAL could not count it; elevators' `travel-slow` is defined
+    only for the floor pairs a slow lift serves)."""
+    if not task.metric:
+        return None
+    values = task.problem.functions
+
+    def cost_of(schema: ActionSchema, binding: dict[str, str]) -> float | None:
+        total: float = 0
+        for term in schema.cost:
+            if isinstance(term, tuple):
+                value = values.get((term[0], *(binding.get(a, a) for a in term[1])))
+                if value is None:
+                    return None
+                total += value
+            else:
+                total += term
+        return total
+
+    return cost_of
 
 
 class _GroundActions:
@@ -232,7 +283,8 @@ class _GroundActions:
 
     def __init__(self, task: Task, key: tuple) -> None:
         self.static_index = StaticIndex(task.static_facts)
-        stem = cache_key(task.domain.text, key) if task.domain.text else None
+        axioms = task.domain.axioms
+        stem = cache_key(task.domain.text, key) if task.domain.text and not axioms else None
         stored = load_grounding(stem) if stem else None
         if stored is not None:  # grounded by an earlier process
             self.atoms, self.actions = stored
@@ -243,11 +295,15 @@ class _GroundActions:
             join = StaticIndex(task.static_facts | task.init_only_facts) if task.init_only_facts else None
             grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
                                 task.init_only, join)
-            actions = ActionGrounder(grounder, self.atom_id)
+            actions = ActionGrounder(grounder, self.atom_id, _cost_function(task))
             for schema in task.domain.actions.values():
                 actions.ground(schema, self.actions)
             if stem:
                 save_grounding(stem, self.atoms, self.actions, time.perf_counter() - t0)
+        self.axioms = None
+        if axioms:  # rules over the same atom table (derived atoms are fluents like the others)
+            grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id)
+            self.axioms = AxiomEvaluator(task.domain, grounder, self.atom_id)
         self.action_index = {(a.name, a.args): a for a in self.actions}
         self.generator = SuccessorGenerator(self.actions, len(self.atoms))
         self.successor_cache: dict[int, tuple[int, ...]] = {}

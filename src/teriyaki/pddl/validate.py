@@ -32,10 +32,11 @@ class ValidationResult:
     steps: int  # number of steps that were applied
     failure: Failure | None = None
     final_state: State | None = None
+    cost: float = 0  # of the steps applied: their action costs under a metric, else their number (as VAL's value)
 
     def to_dict(self) -> dict:
         """The verdict as JSON-ready data (the CLI's `--json`, the server's /v1/validate)."""
-        return {"valid": self.valid, "steps": self.steps,
+        return {"valid": self.valid, "steps": self.steps, "cost": self.cost,
                 "failure": asdict(self.failure) if self.failure else None}
 
 
@@ -43,17 +44,20 @@ def validate(task: Task, plan: Sequence[Step]) -> ValidationResult:
     """Replay `plan` on the shared simulator from the initial state: every step must name a known action with well-
     typed objects whose precondition holds, and the goal must hold at the end."""
     state = task.init
+    cost: float = 0
     for i, step in enumerate(plan, start=1):
         problem = _step_problem(task, state, step)
         if problem is not None:
             kind, message, unsat = problem
-            return ValidationResult(False, i - 1, Failure(i, step.line or None, kind, message, unsat), state)
-        state = task.apply(state, task.find_action(step.name, step.args))
+            return ValidationResult(False, i - 1, Failure(i, step.line or None, kind, message, unsat), state, cost)
+        action = task.find_action(step.name, step.args)
+        state = task.apply(state, action)
+        cost += action.cost
     if not task.is_goal(state):
         unsat = task.goal_unsatisfied(state)
         return ValidationResult(False, len(plan), Failure(None, None, "goal", "goal not satisfied: " + " ".join(unsat),
-                                                          unsat), state)
-    return ValidationResult(True, len(plan), None, state)
+                                                          unsat), state, cost)
+    return ValidationResult(True, len(plan), None, state, cost)
 
 
 def _step_problem(task: Task, state: int, step: Step) -> tuple[str, str, list[str]] | None:

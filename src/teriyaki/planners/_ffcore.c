@@ -4,8 +4,10 @@
  * it touches only the operators whose preconditions become reachable, stops as soon as every goal atom's
  * cost is final, pops costs from buckets (h_add costs are integers), and never allocates per state.
  *
- * FFCore(n_atoms, pre_starts, pre_atoms, add_starts, add_atoms, owner, goal): int32 buffers, CSR form
- * (operator i's preconditions are pre_atoms[pre_starts[i]:pre_starts[i+1]], one start past the end).
+ * FFCore(n_atoms, pre_starts, pre_atoms, add_starts, add_atoms, owner, goal[, weight]): int32 buffers, CSR
+ * form (operator i's preconditions are pre_atoms[pre_starts[i]:pre_starts[i+1]], one start past the end);
+ * weight: each operator's cost in h_add and in the relaxed plan (default 1 each; lama's cost + 1 where a task
+ * has action costs, 0 for an axiom rule). Weights are non-negative, so costs still pop in increasing order.
  * evaluate(state: bytes, little-endian bit set over atoms) -> (h or -1 for a relaxed dead end,
  *                                                               list of owner ids of helpful operators)
  */
@@ -18,7 +20,7 @@
 typedef struct {
     PyObject_HEAD
     int32_t n_atoms, n_ops, n_goals;
-    int32_t *op_npre, *op_add_start, *op_add, *owner, *goal;
+    int32_t *op_npre, *op_add_start, *op_add, *owner, *goal, *weight;
     int32_t *pre_of_start, *pre_of;        /* atom -> operators that need it */
     int32_t *op_pre_start, *op_pre;        /* operator -> its preconditions (for extraction) */
     int32_t *zero_pre_ops, n_zero_pre;     /* operators without preconditions */
@@ -60,7 +62,8 @@ static int32_t *copy_buffer(PyObject *obj, Py_ssize_t *len) {
 }
 
 static void ffcore_dealloc(FFCore *self) {
-    void *ptrs[] = {self->op_npre, self->op_add_start, self->op_add, self->owner, self->goal, self->pre_of_start,
+    void *ptrs[] = {self->op_npre, self->op_add_start, self->op_add, self->owner, self->goal, self->weight,
+                    self->pre_of_start,
                     self->pre_of, self->op_pre_start, self->op_pre, self->zero_pre_ops, self->cost, self->op_cost,
                     self->unsat, self->supporter, self->mark_atom, self->mark_op, self->stack, self->is_goal,
                     self->heap_key, self->heap_atom, self->bucket_head, self->pool_atom, self->pool_next};
@@ -70,9 +73,9 @@ static void ffcore_dealloc(FFCore *self) {
 
 static int ffcore_init(FFCore *self, PyObject *args, PyObject *kw) {
     int n_atoms;
-    PyObject *o_pre_starts, *o_pre_atoms, *o_add_starts, *o_add_atoms, *o_owner, *o_goal;
-    if (!PyArg_ParseTuple(args, "iOOOOOO", &n_atoms, &o_pre_starts, &o_pre_atoms, &o_add_starts, &o_add_atoms,
-                          &o_owner, &o_goal))
+    PyObject *o_pre_starts, *o_pre_atoms, *o_add_starts, *o_add_atoms, *o_owner, *o_goal, *o_weight = NULL;
+    if (!PyArg_ParseTuple(args, "iOOOOOO|O", &n_atoms, &o_pre_starts, &o_pre_atoms, &o_add_starts, &o_add_atoms,
+                          &o_owner, &o_goal, &o_weight))
         return -1;
     Py_ssize_t n_ps, n_pa, n_as, n_aa, n_ow, n_g;
     int32_t *pre_starts = copy_buffer(o_pre_starts, &n_ps);
@@ -91,6 +94,29 @@ static int ffcore_init(FFCore *self, PyObject *args, PyObject *kw) {
         free(pre_starts);
         PyErr_SetString(PyExc_ValueError, "FFCore: inconsistent operator arrays");
         return -1;
+    }
+    if (o_weight != NULL && o_weight != Py_None) {
+        Py_ssize_t n_w;
+        self->weight = copy_buffer(o_weight, &n_w);
+        if (!self->weight) {
+            free(pre_starts);
+            return -1;
+        }
+        int bad = n_w != n_ops;
+        for (Py_ssize_t i = 0; i < n_w && !bad; i++) bad = self->weight[i] < 0;
+        if (bad) {
+            free(pre_starts);
+            PyErr_SetString(PyExc_ValueError, "FFCore: one non-negative weight per operator expected");
+            return -1;
+        }
+    } else {
+        self->weight = malloc((size_t)(n_ops > 0 ? n_ops : 1) * sizeof(int32_t));
+        if (!self->weight) {
+            free(pre_starts);
+            PyErr_NoMemory();
+            return -1;
+        }
+        for (int32_t i = 0; i < n_ops; i++) self->weight[i] = 1;
     }
     for (Py_ssize_t i = 0; i < n_pa; i++)
         if (self->op_pre[i] < 0 || self->op_pre[i] >= n_atoms) goto bad_atom;
@@ -228,7 +254,7 @@ static int q_push(FFCore *s, int64_t *size, int64_t key, int32_t atom) {
     return 0;
 }
 
-/* 0 when empty. Costs come out in increasing order: every push is at least the last popped cost + 1. */
+/* 0 when empty. Costs come out in increasing order: every push is at least the last popped cost (weights >= 0). */
 static int q_pop(FFCore *s, int64_t *size, int64_t *key, int32_t *atom) {
     while (s->cursor <= s->max_bucket && s->bucket_head[s->cursor] < 0) s->cursor++;
     if (s->cursor <= s->max_bucket) {
@@ -254,7 +280,7 @@ static void q_reset(FFCore *s) {
 /* An operator whose last precondition just became final: relax its add effects. Among achievers of equal
  * cost the lowest operator index supports the atom (relaxed.py's tie-breaking). */
 static int fire(FFCore *s, int64_t *size, int32_t op) {
-    int64_t c = s->op_cost[op] + 1;
+    int64_t c = s->op_cost[op] + s->weight[op];
     for (int32_t j = s->op_add_start[op]; j < s->op_add_start[op + 1]; j++) {
         int32_t a = s->op_add[j];
         if (c < s->cost[a]) {
@@ -334,7 +360,7 @@ static PyObject *ffcore_evaluate(FFCore *s, PyObject *arg) {
         int32_t op = s->supporter[g];
         if (s->mark_op[op] == gen) continue;
         s->mark_op[op] = gen;
-        marked++;
+        marked += s->weight[op];
         if (s->op_cost[op] == 0) { /* every precondition holds now: a helpful action */
             PyObject *id = PyLong_FromLong(s->owner[op]);
             if (!id || PyList_Append(helpful, id) < 0) {

@@ -35,6 +35,11 @@ class SearchResult:
     seconds: float = 0.0
     stats: dict = field(default_factory=dict)
 
+    @property
+    def cost(self) -> float | None:
+        """The plan's cost (its actions' costs under a metric, else its length); None without a plan."""
+        return None if self.plan is None else sum(a.cost for a in self.plan)
+
 
 # The cancel token of the code running now: set by a plan stream around each step, read by every search's
 # Deadline, so that a cancel reaches a search however deep it runs without a parameter on every planner.

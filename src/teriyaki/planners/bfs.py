@@ -1,4 +1,5 @@
-"""Breadth-first search: optimal plans for unit cost (plan length).
+"""Breadth-first search: optimal plans for unit cost (plan length); a task whose actions cost different amounts
+(a metric) goes to uniform-cost search (`ucs.py`), so `bfs` is the optimal planner either way.
 
 Layered BFS on the shared simulator's memoised successor states. Layers are Python sets, so the
 inner loop is C-level set algebra. Among all optimal plans we return a canonical one: at every step
@@ -12,11 +13,14 @@ import time
 
 from ..pddl import GroundAction, Task
 from .base import Deadline, SearchResult
+from .ucs import has_varied_costs, ucs
 
 
 def bfs(task: Task, state: int | None = None, time_limit: float | None = None) -> SearchResult:
-    """Breadth-first search from `state` (default: the initial state): a shortest plan, or None if the goal is
-    unreachable."""
+    """Breadth-first search from `state` (default: the initial state): a shortest plan (a cheapest one where costs
+    differ), or None if the goal is unreachable."""
+    if has_varied_costs(task):
+        return ucs(task, state, time_limit)
     t0 = time.perf_counter()
     start = task.init if state is None else state
     layers, expanded, generated = _layers_to_goal(task, start, Deadline(time_limit))

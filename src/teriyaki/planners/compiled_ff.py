@@ -14,7 +14,7 @@ import weakref
 from array import array
 
 from ..pddl import Task, TeriyakiError, atom_ids
-from .relaxed import FF, INF, relaxed_operators
+from .relaxed import AXIOM, FF, INF, operator_weights, relaxed_operators
 
 try:
     from ._ffcore import FFCore
@@ -42,7 +42,9 @@ class CompiledFF:
         pre_starts, pre_atoms = _csr(pre_lists)
         add_starts, add_atoms = _csr(adds)
         goal = array("i", dict.fromkeys(atom_ids(task.goal.pos)))  # distinct, in order
-        self._core = FFCore(self.n, pre_starts, pre_atoms, add_starts, add_atoms, array("i", owner), goal)
+        weights = operator_weights(task, owner)
+        self._core = FFCore(self.n, pre_starts, pre_atoms, add_starts, add_atoms, array("i", owner), goal,
+                            array("i", weights) if any(w != 1 for w in weights) else None)
         self.goal_neg = task.goal.neg
         self.n_ops = len(owner)
 
@@ -62,7 +64,7 @@ class CompiledFF:
         if h < 0:
             return INF, set()
         # A negative goal atom that holds needs at least one more action (as relaxed.FF).
-        return float(h + bool(state & self.goal_neg)), set(helpful)
+        return float(h + bool(state & self.goal_neg)), set(helpful) - {AXIOM}
 
 
 # Kernels per task, built once: building one costs ~1 s per 100,000 ground actions (transport hard p07: 5 s), and

@@ -85,7 +85,7 @@ class StateEquation:
     def applies_to(task: Task) -> bool:
         """STRIPS without conditional effects, and some atom that an action deletes and none adds (a resource
         that can run out): elsewhere the test finds nothing the relaxation does not, at an LP per call."""
-        if any(a.cond_effects for a in task.actions):
+        if task.axioms is not None or any(a.cond_effects for a in task.actions):
             return False
         added = {p for a in task.actions for p in a.add_atoms}
         return any(p not in added for a in task.actions for p in a.del_atoms)

@@ -8,7 +8,9 @@ Relaxed operators: every ground action gives one (positive preconditions -> add 
 conditional effect gives one more (action preconditions + effect condition -> its adds). Negative
 preconditions and non-conjunctive conditions are dropped (a relaxation: h stays a valid estimate and
 infinity still proves a dead end, because the relaxed problem is easier than the real one).
-Costs follow h_add; the relaxed plan takes each atom's cheapest achiever (FD's `ff()` does the same).
+Costs follow h_add; the relaxed plan takes each atom's cheapest achiever (FD's `ff()` does the same). An
+operator costs its action's cost + 1 where the task has a metric (as lama-first), else 1; axiom rules cost 0;
+h is the summed cost of the relaxed plan's operators.
 """
 
 from __future__ import annotations
@@ -18,11 +20,13 @@ import numpy as np
 from ..pddl import Task, atom_ids
 
 INF = float("inf")
+AXIOM = -1  # the owner of a relaxed operator that stands for an axiom rule, not an action
 
 
 def relaxed_operators(task: Task) -> tuple[list[list[int]], list[list[int]], list[int]]:
     """The unary relaxed operators: (precondition atoms, add atoms, owning action id) per operator, one per
-    ground action and one more per conditional effect (action preconditions + effect condition)."""
+    ground action and one more per conditional effect (action preconditions + effect condition), then one per
+    ground axiom rule (its condition's positive atoms -> the derived atom; owner -1: no action to prefer)."""
     pre_lists, adds, owner = [], [], []
     for a in task.actions:
         base = list(a.pre_atoms)
@@ -33,7 +37,20 @@ def relaxed_operators(task: Task) -> tuple[list[list[int]], list[list[int]], lis
             pre_lists.append(sorted(set(base) | set(atom_ids(ce.cond.pos))))
             adds.append(atom_ids(ce.add))
             owner.append(a.id)
+    for head, cond in task.axioms.rules() if task.axioms is not None else ():
+        pre_lists.append(atom_ids(cond.pos))
+        adds.append([head])
+        owner.append(AXIOM)
     return pre_lists, adds, owner
+
+
+def operator_weights(task: Task, owner: list[int]) -> list[int]:
+    """Each relaxed operator's cost in h_add and in the relaxed plan: 1 for an action where the task counts steps;
+    its cost + 1 where the task has a metric (lama's `plusone`: zero-cost actions still count); 0 for an axiom."""
+    if task.metric:
+        costs = [round(a.cost) + 1 for a in task.actions]
+        return [0 if o == AXIOM else costs[o] for o in owner]
+    return [0 if o == AXIOM else 1 for o in owner]
 
 
 class FF:
@@ -49,6 +66,7 @@ class FF:
         self.pre_atoms = np.array([i for p in pre_lists for i in (*p, n)], dtype=np.int32)
         self.pre_starts = np.cumsum([0] + [len(p) + 1 for p in pre_lists[:-1]], dtype=np.int32)
         self.owner = np.array(owner, dtype=np.int32)
+        self.weight = np.array(operator_weights(task, owner), dtype=np.float64)
         self.op_pre = pre_lists
         edges = sorted((atom, op) for op, add in enumerate(adds) for atom in add)
         self.edge_atom = np.array([e[0] for e in edges], dtype=np.int32)
@@ -68,9 +86,9 @@ class FF:
         bits = np.unpackbits(np.frombuffer(state.to_bytes(self.nbytes, "little"), np.uint8), bitorder="little")
         cost = np.append(np.where(bits[: self.n] == 1, 0.0, INF), 0.0)
         if not len(self.edge_op):
-            return cost, np.ones(len(self.owner)), np.zeros(0, dtype=np.int32)
+            return cost, self.weight.copy(), np.zeros(0, dtype=np.int32)
         while True:
-            op_cost = np.add.reduceat(cost[self.pre_atoms], self.pre_starts) + 1.0
+            op_cost = np.add.reduceat(cost[self.pre_atoms], self.pre_starts) + self.weight
             edge_cost = op_cost[self.edge_op]
             best = np.minimum.reduceat(edge_cost, self.group_starts)
             old = cost[self.achieved]
@@ -105,7 +123,7 @@ class FF:
             if op not in marked:
                 marked.add(op)
                 stack.extend(p for p in self.op_pre[op] if cost[p] > 0)
-        helpful = {int(self.owner[op]) for op in marked if op_cost[op] == 1.0}
+        helpful = {int(self.owner[op]) for op in marked if op_cost[op] == self.weight[op]} - {AXIOM}
         # A negative goal atom that holds needs at least one more action; the relaxation cannot see which.
-        return float(len(marked) + bool(state & self.goal_neg)), helpful
+        return float(sum(self.weight[op] for op in marked) + bool(state & self.goal_neg)), helpful
 
