@@ -194,15 +194,11 @@ def measure_plan(name: str, problem: Path, domain: Path | None, limit: float) ->
             code, out, seconds = run_child(cmd, limit)
             row: dict = {"task": name, "planner": planner, "seconds": round(seconds, 3), "solved": False}
             if plan.exists() and plan.read_text().strip():
-                steps = [line for line in plan.read_text().splitlines() if line.strip().startswith(("(", "0", "1",
-                                                                                                      "2", "3", "4",
-                                                                                                      "5", "6", "7",
-                                                                                                      "8", "9"))]
-                row.update(solved=True, steps=len(steps))
+                lines = [line for line in plan.read_text().splitlines() if "(" in line and not line.startswith(";")]
+                row.update(solved=True, steps=len(lines))
                 row["val"], row["val_cost"] = val_verdict(domain, problem, plan)
                 row["ours"], row["cost"], row["ours_error"] = ours_verdict(domain, problem, plan)
                 damaged = work / f"{planner}.damaged"
-                lines = [line for line in plan.read_text().splitlines() if "(" in line and not line.startswith(";")]
                 if lines:
                     damaged.write_text("\n".join(lines[:len(lines) // 2] + lines[len(lines) // 2 + 1:]) + "\n")
                     row["damaged_val"], _ = val_verdict(domain, problem, damaged)

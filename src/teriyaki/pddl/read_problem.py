@@ -69,10 +69,20 @@ def read_problem(text: str, domain: DomainModel, file: str | None) -> ProblemMod
 def _init(r: Reader, part: Node | None) -> tuple[list[Atom], dict[tuple[str, ...], float]]:
     init: list[Atom] = []
     functions: dict[tuple[str, ...], float] = {}
+    predicates, objects = r.predicates, r.objects
     for x in part[1:] if part is not None else ():
         if not isinstance(x, Node) or not x:
             raise r.error(f"expected a ground atom in :init, found {x if isinstance(x, str) else '()'}", part)
         head = x[0]
+        signature = predicates.get(head)
+        if signature is not None and len(x) == len(signature) + 1:  # the common case, checked inline (hot path)
+            args = tuple(x[1:])
+            for a in args:
+                if a not in objects:
+                    break
+            else:
+                init.append(Atom(head, args))
+                continue
         if head == "=":
             _function_value(r, x, functions)
         elif head == "not":
@@ -80,7 +90,7 @@ def _init(r: Reader, part: Node | None) -> tuple[list[Atom], dict[tuple[str, ...
         elif head == "at" and len(x) == 3 and isinstance(x[1], str) and _NUMBER.match(x[1]) and isinstance(x[2], Node):
             raise unsupported("timed initial literals", r.file, x.line)
         else:
-            init.append(r.atom(x, {}))
+            init.append(r.atom(x, {}))  # says what is wrong
     return init, functions
 
 

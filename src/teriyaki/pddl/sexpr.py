@@ -13,7 +13,9 @@ import re
 from .errors import PDDLError
 
 MAX_DEPTH = 400  # nesting deeper than any real PDDL file; the readers that walk the tree recurse
-_TOKEN = re.compile(r"[()]|\?[^\s();?]*|[^\s();?]+")
+# One pass over the whole text: newlines (to count lines), comments (dropped), parentheses, names (a `?` starts a
+# new one: zenotravel writes `(aircraft?a)`).
+_TOKEN = re.compile(r"\n|;[^\n]*|[()]|\?[^\s();?]*|[^\s();?]+")
 
 
 class Node(list):
@@ -37,33 +39,41 @@ def parse_tree(text: str, file: str | None) -> Node:
     """The one top-level list of `text` (a domain or a problem); anything else is a one-line PDDLError."""
     stack: list[Node] = [Node(1)]
     closed = 0  # the line where the outermost form closed
-    for lineno, raw in enumerate(text.lower().split("\n"), start=1):
-        cut = raw.find(";")
-        for tok in _TOKEN.findall(raw if cut < 0 else raw[:cut]):
-            if closed:  # text after the outermost form: one ')' too many inside it, which the readers' shape
-                # checks usually find earlier in the file; if not, `check_trailing` reports it
-                stack[0][0].trailing = PDDLError("syntax error: the outermost '(define ...' closes here, but text "
-                                                 "follows (one ')' too many?)", file, closed)
-                return stack[0][0]
-            if tok == "(":
-                if len(stack) > MAX_DEPTH:
-                    raise PDDLError(f"nested more than {MAX_DEPTH} levels deep", file, lineno)
-                node = Node(lineno)
-                stack[-1].append(node)
-                stack.append(node)
-            elif tok == ")":
-                if len(stack) == 1:
-                    raise PDDLError("syntax error: ')' before any '('", file, lineno)
-                stack.pop()
-                if len(stack) == 1:
-                    closed = lineno
-            else:
-                if len(stack) == 1:
-                    raise PDDLError(f"syntax error: expected '(define ...)', found '{tok}'", file, lineno)
-                if len(stack) == 2 and stack[1]:  # inside (define ...) only sections follow: keep the line
-                    tok = Stray(tok)
-                    tok.line = lineno
-                stack[-1].append(tok)
+    lineno = 1
+    top = stack[-1]
+    for tok in _TOKEN.findall(text.lower()):
+        c = tok[0]
+        if c == "\n":
+            lineno += 1
+            continue
+        if c == ";":
+            continue
+        if closed:  # text after the outermost form: one ')' too many inside it, which the readers' shape
+            # checks usually find earlier in the file; if not, `check_trailing` reports it
+            stack[0][0].trailing = PDDLError("syntax error: the outermost '(define ...' closes here, but text "
+                                             "follows (one ')' too many?)", file, closed)
+            return stack[0][0]
+        if c == "(" and len(tok) == 1:
+            if len(stack) > MAX_DEPTH:
+                raise PDDLError(f"nested more than {MAX_DEPTH} levels deep", file, lineno)
+            node = Node(lineno)
+            top.append(node)
+            stack.append(node)
+            top = node
+        elif c == ")" and len(tok) == 1:
+            if len(stack) == 1:
+                raise PDDLError("syntax error: ')' before any '('", file, lineno)
+            stack.pop()
+            top = stack[-1]
+            if len(stack) == 1:
+                closed = lineno
+        else:
+            if len(stack) == 1:
+                raise PDDLError(f"syntax error: expected '(define ...)', found '{tok}'", file, lineno)
+            if len(stack) == 2 and top:  # inside (define ...) only sections follow: keep the line
+                tok = Stray(tok)
+                tok.line = lineno
+            top.append(tok)
     if len(stack) > 1:
         raise PDDLError(f"syntax error: unexpected end of file ({len(stack) - 1} '(' not closed; the last opens "
                         f"on line {stack[-1].line})", file, stack[-1].line)
