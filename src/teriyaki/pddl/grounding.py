@@ -16,9 +16,18 @@ from __future__ import annotations
 import itertools
 from collections import defaultdict
 from collections.abc import Callable, Iterator
+from typing import Protocol
 
 from .lifted import And, Atom, Eq, Formula, Not, Or, Quantified
 
+
+class BindingSource(Protocol):
+    """Where bindings come from once static joins leave too many (reachability.ReachableJoin)."""
+
+    def join(self, variables: tuple[tuple[str, str], ...], condition: Formula,
+             fixed: dict[str, str]) -> Iterator[dict[str, str]]: ...
+
+REACHABILITY_AFTER = 20_000  # static bindings of one schema (or effect) beyond which only reachable ones are kept
 GTRUE = ("true",)
 GFALSE = ("false",)
 Binding = dict[str, str]
@@ -60,7 +69,7 @@ class Grounder:
 
     def __init__(self, static_preds: set[str], static: StaticIndex, objects_of_type: dict[str, list[str]],
                  atom_id: Callable[[tuple[str, ...]], int], init_only: set[int] | None = None,
-                 join: StaticIndex | None = None) -> None:
+                 join: StaticIndex | None = None, reachable: BindingSource | None = None) -> None:
         self.static_preds = static_preds
         self.static = static
         # Fluent atoms (by id) that only the initial state can make true (init_only.py), joined like static
@@ -70,6 +79,9 @@ class Grounder:
         self.objects_of_type = objects_of_type
         self.typed_sets = {t: set(objs) for t, objs in objects_of_type.items()}
         self.atom_id = atom_id
+        # Where static joins leave more than REACHABILITY_AFTER bindings, the relaxed-reachable ones instead
+        # (reachability.py): the grounding then depends on the initial state (`reachable.used`).
+        self.reachable = reachable
 
     # ------------------------------------------------------------ bindings
     def bindings(self, variables: tuple[tuple[str, str], ...], condition: Formula,
@@ -79,7 +91,23 @@ class Grounder:
         var_types = dict(variables)
         atoms = [c for c in conjuncts(condition) if isinstance(c, Atom)
                  and (c.pred in self.static_preds or id(c) in self.init_only) and any(a in var_types for a in c.args)]
-        yield from self._join(atoms, dict(fixed), var_types)
+        if self.reachable is None:
+            yield from self._join(atoms, dict(fixed), var_types)
+            return
+        first: list[Binding] = []
+        for b in self._join(atoms, dict(fixed), var_types):
+            if len(first) == REACHABILITY_AFTER:
+                break
+            first.append(b)
+        else:
+            yield from first  # few: every static binding, as without reachability (the order stays the same)
+            return
+        yield from self.reachable.join(variables, condition, fixed)
+
+    def join_atoms(self, atoms: list[Atom], binding: Binding, var_types: dict[str, str]) -> Iterator[Binding]:
+        """Every binding of `var_types`' variables extending `binding` under which all `atoms` are facts of the join
+        index (their variables' types respected); variables in no atom range over their type's objects."""
+        return self._join(atoms, dict(binding), var_types)
 
     def _join(self, atoms: list[Atom], binding: Binding, var_types: dict[str, str]) -> Iterator[Binding]:
         if not atoms:

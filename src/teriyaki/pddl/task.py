@@ -25,6 +25,7 @@ from .ground_cache import cache_key, load_grounding, save_grounding
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
 from .init_only import init_only_atoms, init_only_predicates
 from .lifted import ActionSchema, And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, type_members
+from .reachability import ReachableJoin
 from .syntax import load_domain, load_problem
 
 State = NewType("State", int)
@@ -49,12 +50,19 @@ class Task:
         self.metric = problem.metric
         costs = tuple(sorted(problem.functions.items())) if problem.metric else None
         key = (tuple(self.objects.items()), frozenset(self.static_facts), self.init_only_facts, costs)
-        shared = domain.grounding_cache.get(key)
+        # A grounding pruned by reachability (large tasks only, grounding.REACHABILITY_AFTER) holds for its own
+        # initial state only: it is shared under the key and that state's fluent facts.
+        self.fluent_init = frozenset((a.pred, *a.args) for a in problem.init if a.pred not in self.static_predicates)
+        cache = domain.grounding_cache
+        shared = cache.get(key)
+        if shared is not None and shared.init is not None and shared.init != self.fluent_init:
+            shared = cache.get((key, self.fluent_init))
         if shared is None:
-            if len(domain.grounding_cache) >= 16:
-                domain.grounding_cache.clear()
+            if len(cache) >= 16:
+                cache.clear()
             with _gc_paused():  # grounding allocates ~10^5 objects, none of them cyclic garbage: the
-                shared = domain.grounding_cache[key] = _GroundActions(self, key)  # collector's passes cost 1/3
+                shared = _GroundActions(self, key)  # collector's passes cost 1/3
+            cache[key if shared.init is None or key not in cache else (key, self.fluent_init)] = shared
         self.actions: list[GroundAction] = shared.actions
         self.action_index = shared.action_index
         self._generator = shared.generator
@@ -283,6 +291,7 @@ class _GroundActions:
 
     def __init__(self, task: Task, key: tuple) -> None:
         self.static_index = StaticIndex(task.static_facts)
+        self.init: frozenset | None = None  # the initial facts this grounding holds for (None: every state)
         axioms = task.domain.axioms
         stem = cache_key(task.domain.text, key) if task.domain.text and not axioms else None
         stored = load_grounding(stem) if stem else None
@@ -293,12 +302,16 @@ class _GroundActions:
             t0 = time.perf_counter()
             self.atoms, self.atom_index, self.actions = [], {}, []
             join = StaticIndex(task.static_facts | task.init_only_facts) if task.init_only_facts else None
+            reachable = ReachableJoin(task.domain, task.static_predicates, task.static_facts, set(task.fluent_init),
+                                      task.objects_of_type)
             grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
-                                task.init_only, join)
+                                task.init_only, join, reachable)
             actions = ActionGrounder(grounder, self.atom_id, _cost_function(task))
             for schema in task.domain.actions.values():
                 actions.ground(schema, self.actions)
-            if stem:
+            if reachable.used:
+                self.init = task.fluent_init
+            elif stem:
                 save_grounding(stem, self.atoms, self.actions, time.perf_counter() - t0)
         self.axioms = None
         if axioms:  # rules over the same atom table (derived atoms are fluents like the others)

@@ -15,6 +15,10 @@ search's time, since one policy call costs 1-300 ms where an FF evaluation costs
 `value`, a second heuristic from outside (the learned value head: estimated steps to the goal), orders one
 more queue of all successors, lazily as FF's (by the parent's value), taking its turn in the round robin
 but not the boost (FD's alternation over two heuristics' open lists); asked within `value_share` of the time.
+
+`landmarks` adds LAMA's second heuristic, the landmark count (`landmarks.py`), with two queues of its own (all
+successors, and those by FF's preferred actions, the latter boosted): lama-first's four queues. Accepted landmarks
+travel with the path (a bit set per closed state).
 """
 
 from __future__ import annotations
@@ -27,43 +31,39 @@ from collections.abc import Callable, Collection
 from ..pddl import GroundAction, Task
 from .base import Deadline, PlannerTimeout, SearchResult
 from .compiled_ff import make_ff
-from .relaxed import INF
+from .landmarks import LandmarkCount
+from .relaxed import INF, relaxed_operators
+
+LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl_suite.md)
 
 
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None, boost: int = 1000,
             preferred: Callable[[int, list[GroundAction]], Collection[int]] | None = None,
             preferred_share: float = 0.5, value: Callable[[int], float] | None = None,
-            value_share: float = 0.5) -> SearchResult:
+            value_share: float = 0.5, landmarks: bool = LANDMARKS) -> SearchResult:
     """Lazy greedy best-first search with FF and preferred operators (FD's lazy_greedy([ff], preferred=[ff]) with
-    `boost`): a plan, not an optimal one. `preferred(state, applicable)` -> ids of more preferred actions;
-    `value(state)` -> a second heuristic's estimate (lower is better) for a queue of its own."""
+    `boost`; with `landmarks`, lama-first's lazy_greedy([ff, lmcount], preferred=[ff])): a plan, not an optimal one.
+    `preferred(state, applicable)` -> ids of more preferred actions; `value(state)` -> a second heuristic's
+    estimate (lower is better) for a queue of its own."""
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
     ff = make_ff(task)  # the compiled kernel where it was built, else numpy (same results)
+    lm = LandmarkCount(task, *relaxed_operators(task)[:2]) if landmarks else None
     start = task.init if state is None else state
-    # Queue entries are (h of the parent, tie, parent state, action): a successor state is computed only when
-    # its entry is taken out, as in Fast Downward's lazy search (rovers: ~170 generated per expansion).
-    counter = itertools.count()
-    queues: list[list] = [[(0.0, next(counter), None, None)], []] + ([[]] if preferred is not None else [])
-    boosted = len(queues)  # queues 1 .. boosted-1 take the boost; the value queue (if any) comes after them
-    if value is not None:
-        queues.append([])
+    queues = _Queues(preferred is not None, lm is not None, value is not None)
+    policy, judge = _Budget(preferred, preferred_share, t0), _Budget(value, value_share, t0)
     closed: dict[int, tuple[int, GroundAction] | None] = {}  # state -> how it was reached
-    best_h, bonus, turn, expanded, generated = INF, 0, 0, 0, 1
-    outside_s, outside_calls = 0.0, 0  # time in and calls of `preferred`
-    value_s, value_calls = 0.0, 0  # of `value`
-    goal, apply, applicable, push, pop = task.goal, task.apply, task.applicable_actions, heapq.heappush, heapq.heappop
+    accepted: dict[int, int] = {}  # state -> landmarks accepted on its path
+    best_h, best_lm, expanded, generated = INF, INF, 0, 1
+    goal, apply, applicable = task.goal, task.apply, task.applicable_actions
 
     def stats() -> dict:
-        return {"best_h": best_h, "kernel": ff.kernel, "preferred_calls": outside_calls,
-                "preferred_s": round(outside_s, 3), "value_calls": value_calls, "value_s": round(value_s, 3)}
+        return {"best_h": best_h, "best_landmarks": best_lm, "kernel": ff.kernel, "preferred_calls": policy.calls,
+                "preferred_s": round(policy.seconds, 3), "value_calls": judge.calls, "value_s": round(judge.seconds, 3)}
 
     try:
-        while any(queues):
-            use = _next_queue(queues, bonus, turn, boosted)
-            turn += 1
-            bonus = max(0, bonus - (0 < use < boosted))
-            _, _, p, a = pop(queues[use])
+        while queues:
+            _, _, p, a = queues.pop()
             s = start if p is None else apply(p, a)
             if s in closed:
                 continue
@@ -74,45 +74,96 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
             if h == INF:
                 continue
             if h < best_h:
-                best_h, bonus = h, bonus + boost
+                best_h, queues.bonus = h, queues.bonus + boost
+            h_lm = None
+            if lm is not None:
+                acc = accepted[s] = lm.accepted(None if p is None else accepted.get(p), s)
+                h_lm = lm.h(acc, s)
+                if h_lm < best_lm:
+                    best_lm, queues.bonus = h_lm, queues.bonus + boost
             expanded += 1
             if expanded & 15 == 0:
                 deadline.check()
             actions = applicable(s)
-            liked: Collection[int] = ()
-            if preferred is not None and outside_s <= preferred_share * (time.perf_counter() - t0):
-                t1 = time.perf_counter()
-                liked = preferred(s, actions)
-                outside_s += time.perf_counter() - t1
-                outside_calls += 1
-            v = None
-            if value is not None and value_s <= value_share * (time.perf_counter() - t0):
-                t1 = time.perf_counter()
-                v = value(s)
-                value_s += time.perf_counter() - t1
-                value_calls += 1
-            for a in actions:
-                entry = (h, next(counter), s, a)
-                push(queues[0], entry)
-                if a.id in helpful:
-                    push(queues[1], entry)
-                if a.id in liked:
-                    push(queues[2], entry)
-                if v is not None:
-                    push(queues[-1], (v, entry[1], s, a))
-                generated += 1
+            queues.push_successors(s, actions, h, helpful, policy(s, actions) or (), h_lm, judge(s))
+            generated += len(actions)
     except PlannerTimeout as e:
         e.stats = {"expanded": expanded, "generated": generated, "seconds": time.perf_counter() - t0, **stats()}
         raise
     return SearchResult(None, expanded, generated, time.perf_counter() - t0, stats())
 
 
-def _next_queue(queues: list[list], bonus: int, turn: int, boosted: int | None = None) -> int:
-    """Round robin over the non-empty queues; while boosted, over the non-empty preferred ones (1 up to
-    `boosted`, default all). With two queues this is FD's alternation: the preferred queue on odd turns and while
-    boosted."""
+class _Queues:
+    """The open lists, entries (key, tie, parent state, action): FF's (all successors, preferred), the outside
+    policy's preferred, the landmark count's (all, preferred) and the outside value's; the preferred ones take the
+    boost. A successor state is computed only when its entry is taken out, as in Fast Downward's lazy search
+    (rovers: ~170 generated per expansion)."""
+
+    def __init__(self, policy: bool, landmarks: bool, value: bool) -> None:
+        self.lists: list[list] = [[(0.0, 0, None, None)], []]
+        self.boosted = [1]
+        self.policy = self._add(True) if policy else -1
+        self.lm_all, self.lm_preferred = (self._add(False), self._add(True)) if landmarks else (-1, -1)
+        self.value = self._add(False) if value else -1
+        self.counter = itertools.count(1)
+        self.bonus = self.turn = 0
+
+    def _add(self, boosted: bool) -> int:
+        self.lists.append([])
+        if boosted:
+            self.boosted.append(len(self.lists) - 1)
+        return len(self.lists) - 1
+
+    def __bool__(self) -> bool:
+        return any(self.lists)
+
+    def pop(self) -> tuple:
+        use = _next_queue(self.lists, self.bonus, self.turn, self.boosted)
+        self.turn += 1
+        self.bonus = max(0, self.bonus - (use in self.boosted))
+        return heapq.heappop(self.lists[use])
+
+    def push_successors(self, s: int, actions: list[GroundAction], h: float, helpful: Collection[int],
+                        liked: Collection[int], h_lm: float | None, v: float | None) -> None:
+        push, lists, counter = heapq.heappush, self.lists, self.counter
+        for a in actions:
+            entry = (h, next(counter), s, a)
+            push(lists[0], entry)
+            if a.id in helpful:
+                push(lists[1], entry)
+            if a.id in liked:
+                push(lists[self.policy], entry)
+            if v is not None:
+                push(lists[self.value], (v, entry[1], s, a))
+            if h_lm is not None:
+                lm_entry = (h_lm, entry[1], s, a)
+                push(lists[self.lm_all], lm_entry)
+                if a.id in helpful:
+                    push(lists[self.lm_preferred], lm_entry)
+
+
+class _Budget:
+    """An outside function, called only while the time spent in it stays within `share` of the search's time."""
+
+    def __init__(self, fn: Callable | None, share: float, t0: float) -> None:
+        self.fn, self.share, self.t0 = fn, share, t0
+        self.seconds, self.calls = 0.0, 0
+
+    def __call__(self, *args: object) -> object:
+        if self.fn is None or self.seconds > self.share * (time.perf_counter() - self.t0):
+            return None
+        t1 = time.perf_counter()
+        out = self.fn(*args)
+        self.seconds += time.perf_counter() - t1
+        self.calls += 1
+        return out
+
+
+def _next_queue(queues: list[list], bonus: int, turn: int, boosted: list[int]) -> int:
+    """Round robin over the non-empty queues; while boosted, over the non-empty ones in `boosted` (the preferred
+    queues). With two queues this is FD's alternation: the preferred queue on odd turns and while boosted."""
     if bonus > 0:
-        ready_boosted = [q for q in range(1, boosted or len(queues)) if queues[q]]
+        ready_boosted = [q for q in boosted if queues[q]]
         if ready_boosted:
             return ready_boosted[turn % len(ready_boosted)]
     ready = [q for q in range(len(queues)) if queues[q]]

@@ -1,0 +1,217 @@
+"""The fluent atoms that the delete relaxation can reach from the initial state, found on the lifted task.
+
+Why: static-atom joins prune bindings that can never hold, but not those whose fluent preconditions can never
+become true. Caldera (IPC 2018) has an action of 8 parameters with 1,058,508 statically possible bindings, of
+which Fast Downward's translator keeps the relaxed-reachable few: it grounds the task to 1,030 operators in 0.8 s
+where a static join alone gave 292,756 actions in 52 s. Every add effect (and every axiom) is a Datalog rule,
+    head atom <- the positive atoms of the precondition and of the effect's condition,
+evaluated semi-naively (a rule is joined again only through an atom derived in the last round) to the
+fixpoint; negative and non-conjunctive conditions are ignored, so the set over-approximates the reachable atoms,
+as the relaxation does. The grounder then keeps only bindings whose positive fluent preconditions are in it.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections import defaultdict
+from collections.abc import Iterator
+
+from .grounding import StaticIndex, conjuncts
+from .lifted import Atom, DomainModel, Formula
+
+Fact = tuple[str, ...]
+
+
+class GrowingIndex(StaticIndex):
+    """A StaticIndex that facts can be added to, its lookup tables kept up to date."""
+
+    def __init__(self, facts: set[Fact]) -> None:
+        super().__init__(set(facts))
+        self._tables_of: dict[str, list[tuple[tuple[int, ...], dict]]] = defaultdict(list)
+
+    def lookup(self, pred: str, positions: tuple[int, ...], values: tuple[str, ...]) -> list[tuple[str, ...]]:
+        """The argument tuples of `pred` facts with `values` at `positions`."""
+        table = self._cache.get((pred, positions))
+        if table is None:
+            self.match(pred, tuple(zip(positions, values)))  # builds the table
+            table = self._cache[(pred, positions)]
+            self._tables_of[pred].append((positions, table))
+        return table.get(values, ())
+
+    def add(self, fact: Fact) -> None:
+        self.facts.add(fact)
+        args = fact[1:]
+        self._by_pred[fact[0]].append(args)
+        for positions, table in self._tables_of.get(fact[0], ()):
+            table[tuple(args[p] for p in positions)].append(args)
+
+
+class _Rule:
+    """heads <- body (positive atoms), over typed variables; join plans compiled per atom bound first."""
+
+    __slots__ = ("variables", "body", "heads", "plans")
+
+    def __init__(self, variables: tuple[tuple[str, str], ...], body: tuple[Atom, ...], heads: list[Atom]) -> None:
+        self.variables, self.body, self.heads = variables, body, heads
+        self.plans: dict[int, list] = {}
+
+    def plan(self, first: int, bound: frozenset[str] = frozenset()) -> list:
+        """The join order for the body without atom `first` (-1: the whole body), its variables (and `bound`) bound
+        first: at each step the atom with the most arguments known; per step (pred, known positions, their terms,
+        new variables by position)."""
+        cached = self.plans.get(first)
+        if cached is not None:
+            return cached
+        bound = set(bound) | ({x for x in self.body[first].args if x.startswith("?")} if first >= 0 else set())
+        rest = [a for i, a in enumerate(self.body) if i != first]
+        steps = []
+        while rest:
+            best = max(rest, key=lambda a: sum(1 for x in a.args if x in bound or not x.startswith("?")))
+            rest.remove(best)
+            known = tuple(i for i, x in enumerate(best.args) if x in bound or not x.startswith("?"))
+            fresh = tuple((i, x) for i, x in enumerate(best.args) if i not in known)
+            steps.append((best.pred, known, tuple(best.args[i] for i in known), fresh))
+            bound.update(x for _, x in fresh)
+        free = tuple(v for v, _ in self.variables if v not in bound)
+        self.plans[first] = plan = [steps, free]
+        return plan
+
+
+def _positive(f: Formula) -> tuple[Atom, ...]:
+    return tuple(c for c in conjuncts(f) if isinstance(c, Atom))
+
+
+def rules(domain: DomainModel) -> list[_Rule]:
+    """The rules of every add effect and axiom, those with the same variables and body merged."""
+    merged: dict[tuple, _Rule] = {}
+    for schema in domain.actions.values():
+        pre = _positive(schema.precondition)
+        for e in schema.effects:
+            if e.is_add:
+                variables, body = schema.parameters + e.variables, pre + _positive(e.condition)
+                merged.setdefault((variables, body), _Rule(variables, body, [])).heads.append(e.atom)
+    for axiom in domain.axioms:
+        body = _positive(axiom.body)
+        head = Atom(axiom.pred, tuple(v for v, _ in axiom.parameters))
+        merged.setdefault((axiom.parameters, body), _Rule(axiom.parameters, body, [])).heads.append(head)
+    return list(merged.values())
+
+
+def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: set[Fact], init: set[Fact],
+                    objects_of_type: dict[str, list[str]]) -> set[Fact]:
+    """The fluent atoms reachable in the delete relaxation from `init` (fluent initial facts)."""
+    index = GrowingIndex(static_facts | init)
+    typed = {t: set(objs) for t, objs in objects_of_type.items()}
+    reached = set(init)
+    all_rules = rules(domain)
+    new: set[Fact] = set()
+    for rule in all_rules:  # round 0: every binding of every rule, joined on what holds now
+        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}):
+            _derive(rule, b, reached, new)
+    while new:
+        for f in new:
+            index.add(f)
+        reached |= new
+        delta: dict[str, list[Fact]] = defaultdict(list)
+        for f in new:
+            delta[f[0]].append(f)
+        new = set()
+        for rule in all_rules:
+            for i, atom in enumerate(rule.body):
+                if atom.pred in static_preds or atom.pred not in delta:
+                    continue
+                for fact in delta[atom.pred]:
+                    b = _unify(atom, fact, rule.variables, typed)
+                    if b is not None:
+                        for full in _join(index, typed, objects_of_type, rule, rule.plan(i), b):
+                            _derive(rule, full, reached, new)
+    return reached
+
+
+def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict[str, list[str]], rule: _Rule,
+          plan: list, binding: dict[str, str]) -> Iterator[dict[str, str]]:
+    """The bindings extending `binding` under which the plan's atoms are facts of the index."""
+    steps, free = plan
+    types = dict(rule.variables)
+
+    def walk(k: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
+        if k == len(steps):
+            if not free:
+                yield b
+                return
+            for values in itertools.product(*(objects_of_type.get(types[v], ()) for v in free)):
+                yield {**b, **dict(zip(free, values))}
+            return
+        pred, known, terms, fresh = steps[k]
+        for args in index.lookup(pred, known, tuple(b.get(x, x) for x in terms)):
+            nb = dict(b)
+            for i, x in fresh:
+                value = args[i]
+                old = nb.get(x)
+                if old is None:
+                    if value not in typed.get(types.get(x, "object"), ()):
+                        break
+                    nb[x] = value
+                elif old != value:
+                    break
+            else:
+                yield from walk(k + 1, nb)
+
+    return walk(0, binding)
+
+
+def _unify(atom: Atom, fact: Fact, variables: tuple[tuple[str, str], ...], typed: dict[str, set[str]]) -> dict | None:
+    types = dict(variables)
+    b: dict[str, str] = {}
+    for x, value in zip(atom.args, fact[1:]):
+        if x.startswith("?"):
+            old = b.get(x)
+            if old is None:
+                if value not in typed.get(types.get(x, "object"), ()):
+                    return None
+                b[x] = value
+            elif old != value:
+                return None
+        elif x != value:
+            return None
+    return b
+
+
+def _derive(rule: _Rule, b: dict[str, str], reached: set[Fact], new: set[Fact]) -> None:
+    for head in rule.heads:
+        fact = (head.pred, *(b.get(x, x) for x in head.args))
+        if fact not in reached:
+            new.add(fact)
+
+
+class ReachableJoin:
+    """Bindings of a schema's (or an effect's) variables whose positive atoms all hold in the static facts or in the
+    relaxed-reachable atoms; the reachable atoms are computed on first use (`reached`)."""
+
+    def __init__(self, domain: DomainModel, static_preds: set[str], static_facts: set[Fact], init: set[Fact],
+                 objects_of_type: dict[str, list[str]]) -> None:
+        self.args = (domain, static_preds, static_facts, init, objects_of_type)
+        self.objects_of_type = objects_of_type
+        self.typed = {t: set(objs) for t, objs in objects_of_type.items()}
+        self.index: GrowingIndex | None = None
+        self.rules: dict[tuple, _Rule] = {}
+
+    @property
+    def used(self) -> bool:
+        """Whether any binding came from here (the grounding then depends on the initial state)."""
+        return self.index is not None
+
+    def join(self, variables: tuple[tuple[str, str], ...], condition: Formula,
+             fixed: dict[str, str]) -> Iterator[dict[str, str]]:
+        if self.index is None:
+            domain, static_preds, static_facts, init, objects_of_type = self.args
+            self.index = GrowingIndex(static_facts | reachable_atoms(*self.args))
+        body = tuple(a for a in _positive(condition) if any(x.startswith("?") for x in a.args))
+        key = (variables, body, frozenset(fixed))
+        rule = self.rules.get(key)
+        if rule is None:
+            rule = self.rules[key] = _Rule(variables, body, [])
+            rule.plan(-1, frozenset(fixed))
+        holds = all((a.pred, *a.args) in self.index.facts for a in _positive(condition)
+                    if not any(x.startswith("?") for x in a.args))
+        return _join(self.index, self.typed, self.objects_of_type, rule, rule.plan(-1), fixed) if holds else iter(())
