@@ -4,6 +4,7 @@ names the commit it ran on; a task with a row for the current commit is skipped 
 
     python benchmarks/pddl_suite.py read [--every N] [--limit 60] [--domains a,b]  # read + ground, ours and FD's
     python benchmarks/pddl_suite.py plan [--every 5] [--limit 60]      # lama-first and our ff, VAL on each plan
+    python benchmarks/pddl_suite.py frontends                          # readers compared, first task per domain
     python benchmarks/pddl_suite.py table                              # docs/pddl_suite.md from the rows
     ... --executor ray [--ray-address HOST:PORT]                       # the tasks on a Ray cluster
 
@@ -210,6 +211,33 @@ def measure_plan(name: str, problem: Path, domain: Path | None, limit: float) ->
     return rows
 
 
+# ---------------------------------------------------------------- front ends: which reader reads the suite
+_FRONTENDS = {
+    "teriyaki": "from teriyaki.pddl.syntax import load_domain, load_problem\nload_problem(P, load_domain(D))",
+    "pddl": "from pddl import parse_domain, parse_problem\nparse_domain(D); parse_problem(P)",
+    "fd-parser": "from fast_downward.translate import pddl_parser\npddl_parser.open(D, P)",
+}
+
+
+def measure_frontends(name: str, problem: Path, domain: Path | None, limit: float) -> list[dict]:
+    """Each reader in its own process: parse the domain and the problem (no grounding); seconds or the error."""
+    rows = []
+    for tool, body in _FRONTENDS.items():
+        code = (f"import sys, time\nD, P = sys.argv[1], sys.argv[2]\nt = time.perf_counter()\n{body}\n"
+                "print('SECONDS', time.perf_counter() - t)")
+        status, out, seconds = run_child([sys.executable, "-c", code, str(domain), str(problem)], limit)
+        row = {"task": name, "tool": tool, "seconds": round(seconds, 3)}
+        m = re.search(r"^SECONDS ([\d.e-]+)$", out, flags=re.MULTILINE)
+        if status is None:
+            row["error"] = f"timeout ({limit:g} s)"
+        elif m:
+            row["parse_s"] = round(float(m.group(1)), 4)
+        else:
+            row["error"] = (out.strip().splitlines() or [f"exit {status}"])[-1][-200:]
+        rows.append(row)
+    return rows
+
+
 # ---------------------------------------------------------------- running, resuming
 def run(kind: str, args: argparse.Namespace) -> None:
     from ipc2023 import head_commit, load_results  # noqa: PLC0415
@@ -217,10 +245,13 @@ def run(kind: str, args: argparse.Namespace) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / f"{kind}.jsonl"
     commit = head_commit()
-    done = {r["task"] for r in load_results(path, key=("task", "tool" if kind == "read" else "planner"))
+    done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"))
             if not args.rerun or r.get("commit") == commit}
-    todo = [t for t in tasks(args.every, args.domains.split(",") if args.domains else None) if t[0] not in done]
-    measure = measure_read if kind == "read" else measure_plan
+    chosen = tasks(args.every, args.domains.split(",") if args.domains else None)
+    if kind == "frontends":  # the first task of each domain
+        chosen = [t for i, t in enumerate(chosen) if i == 0 or t[0].split("/")[0] != chosen[i - 1][0].split("/")[0]]
+    todo = [t for t in chosen if t[0] not in done]
+    measure = {"read": measure_read, "plan": measure_plan, "frontends": measure_frontends}[kind]
     print(f"{len(todo)} tasks to run ({len(done)} done)", file=sys.stderr)
     if args.executor == "ray":
         import ray  # noqa: PLC0415
@@ -233,7 +264,7 @@ def run(kind: str, args: argparse.Namespace) -> None:
         return
     for i, (name, problem, domain) in enumerate(todo, 1):
         rows = measure(name, problem, domain, args.limit)
-        _append(path, rows, commit)
+        _append(path, rows, head_commit())  # each row names the commit checked out when it ran
         short = " ".join(f"{r.get('tool') or r.get('planner')}={'err' if 'error' in r else r.get('seconds')}"
                          for r in rows)
         print(f"[{i}/{len(todo)}] {name} {short}", file=sys.stderr, flush=True)
@@ -251,7 +282,7 @@ def main(argv: list[str] | None = None) -> None:
         worker_read(argv[1], argv[2])
         return
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("kind", choices=["read", "plan", "table"])
+    ap.add_argument("kind", choices=["read", "plan", "frontends", "table"])
     ap.add_argument("--every", type=int, default=None, help="every N-th task (read: 1, plan: 5)")
     ap.add_argument("--limit", type=float, default=60.0, help="seconds per measurement")
     ap.add_argument("--domains", default=None, help="comma-separated suite domains (default: all 90)")
@@ -264,7 +295,7 @@ def main(argv: list[str] | None = None) -> None:
 
         write_table(OUT, ROOT / "docs" / "pddl_suite.md")
         return
-    args.every = args.every or (1 if args.kind == "read" else 5)
+    args.every = args.every or (5 if args.kind == "plan" else 1)
     run(args.kind, args)
 
 

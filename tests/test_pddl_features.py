@@ -5,6 +5,7 @@ teriyaki refuses give one deterministic line, exit 2."""
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import subprocess
@@ -213,3 +214,41 @@ def test_what_stays_out_is_one_deterministic_line(tmp_path: Path, case: str) -> 
         errors.add(r.stderr)
     (line,) = errors
     assert feature in line and f"{domain}:" in line
+
+
+COSTLY_DOORS = AXIOM_DOMAIN.replace(":negative-preconditions)", ":negative-preconditions :action-costs)").replace(
+    " (:action open-door", " (:functions (total-cost) - number (weight ?x ?y - node) - number)\n (:action open-door"
+).replace(":effect (open ?x ?y)))", ":effect (and (open ?x ?y) (increase (total-cost) (weight ?x ?y)))))")
+
+
+def doors_task(n: int) -> str:
+    """A chain n1 .. nN with a side door from n2 to a dead end x (goal: reach nN, keep x cut off)."""
+    nodes = [f"n{i}" for i in range(1, n + 1)]
+    edges = [(a, b) for a, b in zip(nodes, nodes[1:])] + [("n2", "x")]
+    init = " ".join(f"(edge {a} {b}) (= (weight {a} {b}) {1 + i % 3})" for i, (a, b) in enumerate(edges))
+    return (f"(define (problem doors{n}) (:domain doors) (:objects {' '.join(nodes)} x - node)\n"
+            f" (:init (start n1) {init} (= (total-cost) 0))\n (:goal (and (reach n{n}) (cut-off x)))\n"
+            " (:metric minimize (total-cost)))")
+
+
+def test_learn_and_plan_task_with_axioms_and_costs(tmp_path: Path) -> None:
+    domain = tmp_path / "domain.pddl"
+    domain.write_text(COSTLY_DOORS)
+    tasks = []
+    for n in (3, 4, 5, 6, 9):
+        tasks.append(tmp_path / f"p{n}.pddl")
+        tasks[-1].write_text(doors_task(n))
+    dk = tmp_path / "doors.dk"
+    cli = [sys.executable, "-m", "teriyaki.cli"]
+    r = subprocess.run([*cli, "learn", str(dk), str(domain), *map(str, tasks[:4]), "--time-budget", "60",
+                        "--teacher-time", "5", "--epochs", "5", "--iterations", "1", "--workers", "1", "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and dk.exists(), r.stderr[-2000:]
+    r = subprocess.run([*cli, "plan-task", str(dk), str(domain), str(tasks[-1]), str(tmp_path / "plan"),
+                        "--time-limit", "60"], capture_output=True, text=True, timeout=120)
+    summary = json.loads(r.stdout.strip().splitlines()[-1])
+    assert summary["solved"], summary
+    d = load_domain_text(COSTLY_DOORS)
+    task = Task(d, load_problem_text(tasks[-1].read_text(), d))
+    result = validate(task, parse_plan(Path(summary["plan_file"]).read_text()))
+    assert result.valid and result.cost == summary["cost"] == 1 + 2 + 3 + 1 + 2 + 3 + 1 + 2  # the chain, no side door

@@ -6,7 +6,7 @@ FF heuristic -- from where the policy stopped; if all that fails, the value sear
 the initial state) within `--time-limit` seconds, removes redundant actions, and writes `PLAN.1` in IPC
 format only if the validator accepts the plan: a competition zeroes a whole domain for one invalid
 plan, so an unvalidated plan is never written. With time left (`--improve-time`, a share of the limit)
-`ff` plans from the initial state too, and a shorter valid plan goes to `PLAN.2`.
+`ff` plans from the initial state too, and a cheaper valid plan (shorter, without a metric) goes to `PLAN.2`.
 """
 
 from __future__ import annotations
@@ -43,6 +43,7 @@ class TaskResult:
     removed: int = 0  # redundant actions dropped from the first plan before writing it
     first_plan_s: float | None = None  # when PLAN.1 was written
     first_steps: int | None = None  # of PLAN.1
+    cost: float | None = None  # of the best plan (its actions' costs under a metric, else its length)
 
 
 def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
@@ -93,14 +94,18 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     out = Path(f"{plan_file}.1")
     write_plan(out, first)
     result = TaskResult(True, out, len(first), 0.0, s.first_action_s, s.greedy, stop_reason, removed=removed,
-                        first_plan_s=time.perf_counter() - t0, first_steps=len(first))
+                        first_plan_s=time.perf_counter() - t0, first_steps=len(first), cost=_cost(first))
     window = improve_time * (improve_share_of or time_limit)
     better = _improve(task, fallback, min(deadline, time.perf_counter() + window))
-    if better is not None and len(better) < len(first):
-        result.plan_file, result.steps = Path(f"{plan_file}.2"), len(better)
+    if better is not None and _cost(better) < _cost(first):  # cost where the task has a metric, else length
+        result.plan_file, result.steps, result.cost = Path(f"{plan_file}.2"), len(better), _cost(better)
         write_plan(result.plan_file, better)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _cost(plan: list[GroundAction]) -> float:
+    return sum(a.cost for a in plan)
 
 
 @contextlib.contextmanager
