@@ -3,7 +3,7 @@ Fast Downward's translator and VAL. Resumable: every row is appended to a JSONL 
 names the commit it ran on; a task with a row for the current commit is skipped (`--rerun` re-runs older rows).
 
     python benchmarks/pddl_suite.py read [--every N] [--limit 60] [--domains a,b]  # read + ground, ours and FD's
-    python benchmarks/pddl_suite.py plan [--every 5] [--limit 60]      # lama-first and our ff, VAL on each plan
+    python benchmarks/pddl_suite.py plan [--every 5 | --first] [--limit 60]  # lama-first and our ff, VAL on each
     python benchmarks/pddl_suite.py frontends                          # readers compared, first task per domain
     python benchmarks/pddl_suite.py table                              # docs/pddl_suite.md from the rows
     ... --executor ray [--ray-address HOST:PORT]                       # the tasks on a Ray cluster
@@ -248,7 +248,7 @@ def run(kind: str, args: argparse.Namespace) -> None:
     done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"))
             if not args.rerun or r.get("commit") == commit}
     chosen = tasks(args.every, args.domains.split(",") if args.domains else None)
-    if kind == "frontends":  # the first task of each domain
+    if kind == "frontends" or args.first:  # the first task of each domain
         chosen = [t for i, t in enumerate(chosen) if i == 0 or t[0].split("/")[0] != chosen[i - 1][0].split("/")[0]]
     todo = [t for t in chosen if t[0] not in done]
     measure = {"read": measure_read, "plan": measure_plan, "frontends": measure_frontends}[kind]
@@ -287,6 +287,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--limit", type=float, default=60.0, help="seconds per measurement")
     ap.add_argument("--domains", default=None, help="comma-separated suite domains (default: all 90)")
     ap.add_argument("--rerun", action="store_true", help="re-run tasks whose rows come from another commit")
+    ap.add_argument("--first", action="store_true", help="only the first task of each domain (a quick sample)")
     ap.add_argument("--executor", choices=["local", "ray"], default="local")
     ap.add_argument("--ray-address", default=None)
     args = ap.parse_args(argv)
