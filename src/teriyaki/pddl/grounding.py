@@ -87,15 +87,43 @@ class Grounder:
     def bindings(self, variables: tuple[tuple[str, str], ...], condition: Formula,
                  fixed: Binding) -> Iterator[Binding]:
         """Every binding of `variables` (extending `fixed`) consistent with the static (and init-only) atoms
-        that the condition requires positively at top level, and with the variables' types."""
+        that the condition requires positively at top level, its positive equalities, and the variables' types.
+        A top-level disjunction is split (as Fast Downward splits actions into their disjuncts), so that each
+        disjunct's atoms and equalities join too (folding: `(or (and (= ?d up) (= ?x1 ?x2) (inc ?y1 ?y2)) ...)`)."""
+        parts = conjuncts(condition)
+        split = next((c for c in parts if isinstance(c, Or)), None)
+        if split is not None:
+            rest = tuple(c for c in parts if c is not split)
+            names = [v for v, _ in variables]
+            seen: set[tuple] = set()
+            for d in split.args:
+                for b in self.bindings(variables, And(rest + tuple(conjuncts(d))), fixed):
+                    key = tuple(b.get(v) for v in names)
+                    if key not in seen:
+                        seen.add(key)
+                        yield b
+            return
+        yield from self._conjunctive_bindings(variables, parts, condition, fixed)
+
+    def _conjunctive_bindings(self, variables: tuple[tuple[str, str], ...], parts: list[Formula],
+                              condition: Formula, fixed: Binding) -> Iterator[Binding]:
         var_types = dict(variables)
-        atoms = [c for c in conjuncts(condition) if isinstance(c, Atom)
+        atoms = [c for c in parts if isinstance(c, Atom)
                  and (c.pred in self.static_preds or id(c) in self.init_only) and any(a in var_types for a in c.args)]
+        start, aliases = self._equalities([c for c in parts if isinstance(c, Eq)], var_types, fixed)
+        if start is None:
+            return  # the equalities contradict the types or each other
+        if aliases:
+            atoms = [Atom(a.pred, tuple(aliases.get(x, x) for x in a.args)) for a in atoms]
+            var_types = {v: t for v, t in var_types.items() if v not in aliases}
+        found = self._join(atoms, start, var_types)
+        if aliases:
+            found = self._with_aliases(found, aliases, dict(variables))
         if self.reachable is None:
-            yield from self._join(atoms, dict(fixed), var_types)
+            yield from found
             return
         first: list[Binding] = []
-        for b in self._join(atoms, dict(fixed), var_types):
+        for b in found:
             if len(first) == REACHABILITY_AFTER:
                 break
             first.append(b)
@@ -103,6 +131,45 @@ class Grounder:
             yield from first  # few: every static binding, as without reachability (the order stays the same)
             return
         yield from self.reachable.join(variables, condition, fixed)
+
+    def _equalities(self, eqs: list[Eq], var_types: dict[str, str],
+                    fixed: Binding) -> tuple[Binding | None, dict[str, str]]:
+        """The binding the positive equalities force (a variable equal to an object or a bound variable), and the
+        variables equal to another free one (alias -> representative); None if they cannot hold."""
+        binding, aliases = dict(fixed), {}
+
+        def value(x: str) -> str:
+            x = aliases.get(x, x)
+            return binding.get(x, x)
+
+        for e in eqs:
+            left, right = value(e.left), value(e.right)
+            free_l, free_r = left in var_types and left not in binding, right in var_types and right not in binding
+            if free_l and free_r:
+                if left != right:
+                    aliases = {k: (left if v == right else v) for k, v in aliases.items()}
+                    aliases[right] = left
+            elif free_l or free_r:
+                var, obj = (left, right) if free_l else (right, left)
+                if obj.startswith("?") or obj not in self.typed_sets.get(var_types[var], ()):
+                    return None, {}
+                binding[var] = obj
+            elif left != right:
+                return None, {}
+        for a, rep in aliases.items():
+            if rep in binding:  # bound after the alias was made
+                binding[a] = binding[rep]
+        return binding, {a: r for a, r in aliases.items() if a not in binding}
+
+    def _with_aliases(self, found: Iterator[Binding], aliases: dict[str, str],
+                      var_types: dict[str, str]) -> Iterator[Binding]:
+        for b in found:
+            ok = True
+            for a, rep in aliases.items():
+                b[a] = b[rep]
+                ok = ok and b[a] in self.typed_sets.get(var_types[a], ())
+            if ok:
+                yield b
 
     def join_atoms(self, atoms: list[Atom], binding: Binding, var_types: dict[str, str]) -> Iterator[Binding]:
         """Every binding of `var_types`' variables extending `binding` under which all `atoms` are facts of the join

@@ -17,7 +17,7 @@ from collections import defaultdict
 from collections.abc import Iterator
 
 from .grounding import StaticIndex, conjuncts
-from .lifted import Atom, DomainModel, Formula
+from .lifted import Atom, DomainModel, Eq, Formula, Or
 
 Fact = tuple[str, ...]
 
@@ -47,7 +47,8 @@ class GrowingIndex(StaticIndex):
 
 
 class _Rule:
-    """heads <- body (positive atoms), over typed variables; join plans compiled per atom bound first."""
+    """heads <- body (positive atoms), over typed variables; join plans compiled per atom bound first (the
+    reachability rules have one head, the grounder's joins none)."""
 
     __slots__ = ("variables", "body", "heads", "plans")
 
@@ -63,6 +64,8 @@ class _Rule:
         if cached is not None:
             return cached
         bound = set(bound) | ({x for x in self.body[first].args if x.startswith("?")} if first >= 0 else set())
+        head_vars = {x for h in self.heads for x in h.args if x.startswith("?")}
+        settled = [head_vars <= bound]  # settled[k]: the head is known once steps before k have bound their variables
         rest = [a for i, a in enumerate(self.body) if i != first]
         steps = []
         while rest:
@@ -72,8 +75,9 @@ class _Rule:
             fresh = tuple((i, x) for i, x in enumerate(best.args) if i not in known)
             steps.append((best.pred, known, tuple(best.args[i] for i in known), fresh))
             bound.update(x for _, x in fresh)
+            settled.append(head_vars <= bound)
         free = tuple(v for v, _ in self.variables if v not in bound)
-        self.plans[first] = plan = [steps, free]
+        self.plans[first] = plan = [steps, free, settled]
         return plan
 
 
@@ -82,19 +86,64 @@ def _positive(f: Formula) -> tuple[Atom, ...]:
 
 
 def rules(domain: DomainModel) -> list[_Rule]:
-    """The rules of every add effect and axiom, those with the same variables and body merged."""
+    """The rules of every add effect and axiom, those with the same variables and body merged (a join stops once
+    all its heads are known to hold). A precondition's top-level disjunction gives one body per disjunct, its
+    equalities substituted (as FD splits actions into disjuncts): folding's second pass moves a node only to a
+    neighbouring cell, not to every free one."""
     merged: dict[tuple, _Rule] = {}
+
+    def add(variables: tuple, body: tuple[Atom, ...], head: Atom) -> None:
+        merged.setdefault((variables, body), _Rule(variables, body, [])).heads.append(head)
+
     for schema in domain.actions.values():
-        pre = _positive(schema.precondition)
-        for e in schema.effects:
-            if e.is_add:
-                variables, body = schema.parameters + e.variables, pre + _positive(e.condition)
-                merged.setdefault((variables, body), _Rule(variables, body, [])).heads.append(e.atom)
+        for atoms, subst in _disjuncts(schema.precondition):
+            for e in schema.effects:
+                if e.is_add:
+                    body = tuple(_rename(a, subst) for a in atoms + _positive(e.condition))
+                    add(schema.parameters + e.variables, body, _rename(e.atom, subst))
     for axiom in domain.axioms:
-        body = _positive(axiom.body)
-        head = Atom(axiom.pred, tuple(v for v, _ in axiom.parameters))
-        merged.setdefault((axiom.parameters, body), _Rule(axiom.parameters, body, [])).heads.append(head)
+        for atoms, subst in _disjuncts(axiom.body):
+            head = Atom(axiom.pred, tuple(v for v, _ in axiom.parameters))
+            add(axiom.parameters, tuple(_rename(a, subst) for a in atoms), _rename(head, subst))
     return list(merged.values())
+
+
+MAX_DISJUNCTS = 16  # bodies per rule from splitting disjunctions; beyond, the disjunctions are left out
+
+
+def _disjuncts(f: Formula) -> list[tuple[tuple[Atom, ...], dict[str, str]]]:
+    """(positive atoms, equality substitution) per combination of the disjuncts of `f`'s top-level disjunctions."""
+    parts = conjuncts(f)
+    ors = [c for c in parts if isinstance(c, Or)]
+    base = [c for c in parts if not isinstance(c, Or)]
+    combos: list[list[Formula]] = [base]
+    for o in ors:
+        if len(combos) * len(o.args) > MAX_DISJUNCTS:
+            break
+        combos = [c + conjuncts(d) for c in combos for d in o.args]
+    out = []
+    for combo in combos:
+        subst: dict[str, str] = {}
+        for e in (c for c in combo if isinstance(c, Eq)):
+            left, right = _resolve(e.left, subst), _resolve(e.right, subst)
+            if left == right:
+                continue
+            if left.startswith("?"):
+                subst[left] = right
+            elif right.startswith("?"):
+                subst[right] = left
+        out.append((tuple(c for c in combo if isinstance(c, Atom)), subst))
+    return out
+
+
+def _resolve(x: str, subst: dict[str, str]) -> str:
+    while x in subst:
+        x = subst[x]
+    return x
+
+
+def _rename(a: Atom, subst: dict[str, str]) -> Atom:
+    return Atom(a.pred, tuple(_resolve(x, subst) for x in a.args)) if subst else a
 
 
 def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: set[Fact], init: set[Fact],
@@ -106,7 +155,7 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
     all_rules = rules(domain)
     new: set[Fact] = set()
     for rule in all_rules:  # round 0: every binding of every rule, joined on what holds now
-        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}):
+        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}, (reached, new)):
             _derive(rule, b, reached, new)
     while new:
         for f in new:
@@ -123,18 +172,30 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
                 for fact in delta[atom.pred]:
                     b = _unify(atom, fact, rule.variables, typed)
                     if b is not None:
-                        for full in _join(index, typed, objects_of_type, rule, rule.plan(i), b):
+                        for full in _join(index, typed, objects_of_type, rule, rule.plan(i), b, (reached, new)):
                             _derive(rule, full, reached, new)
     return reached
 
 
 def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict[str, list[str]], rule: _Rule,
-          plan: list, binding: dict[str, str]) -> Iterator[dict[str, str]]:
-    """The bindings extending `binding` under which the plan's atoms are facts of the index."""
-    steps, free = plan
+          plan: list, binding: dict[str, str], known: tuple[set[Fact], set[Fact]] | None = None,
+          ) -> Iterator[dict[str, str]]:
+    """The bindings extending `binding` under which the plan's atoms are facts of the index. With `known` (facts
+    reached and facts new this round), a branch stops as soon as the rule's head is bound and among them."""
+    steps, free, settled = plan
     types = dict(rule.variables)
+    heads = rule.heads if known is not None else ()
+
+    def holds_already(b: dict[str, str]) -> bool:
+        for head in heads:
+            fact = (head.pred, *(b.get(x, x) for x in head.args))
+            if fact not in known[0] and fact not in known[1]:
+                return False
+        return True
 
     def walk(k: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
+        if heads and settled[k] and holds_already(b):
+            return
         if k == len(steps):
             if not free:
                 yield b
@@ -142,8 +203,8 @@ def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict
             for values in itertools.product(*(objects_of_type.get(types[v], ()) for v in free)):
                 yield {**b, **dict(zip(free, values))}
             return
-        pred, known, terms, fresh = steps[k]
-        for args in index.lookup(pred, known, tuple(b.get(x, x) for x in terms)):
+        pred, known_positions, terms, fresh = steps[k]
+        for args in index.lookup(pred, known_positions, tuple(b.get(x, x) for x in terms)):
             nb = dict(b)
             for i, x in fresh:
                 value = args[i]

@@ -15,9 +15,18 @@ from .gbfs import gbfs
 
 
 def _ff(task: Task, state: int | None = None, time_limit: float | None = None, **kw) -> SearchResult:
+    """lazy_ff, then its plan without the actions it does not need (greedy action elimination: never costlier,
+    within what is left of the time limit)."""
     from .lazy import lazy_ff  # numpy (~0.1 s to import): only when ff is used, not on every cold start
+    from .postprocess import eliminate_redundant
 
-    return lazy_ff(task, state, time_limit, **kw)
+    result = lazy_ff(task, state, time_limit, **kw)
+    if result.plan:
+        left = None if time_limit is None else max(0.0, time_limit - result.seconds)
+        before = len(result.plan)
+        result.plan = eliminate_redundant(task, result.plan, state, time_limit=left)
+        result.stats["removed"] = before - len(result.plan)
+    return result
 
 
 def _fd(task: Task, state: int | None = None, time_limit: float | None = None, optimal: bool = False) -> SearchResult:
