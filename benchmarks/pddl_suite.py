@@ -164,7 +164,11 @@ def val_verdict(domain: Path, problem: Path, plan: Path) -> tuple[bool | None, f
     out = subprocess.run([str(bin_dir / "Validate"), str(domain), str(problem), str(plan)], capture_output=True,
                          text=True, timeout=600, env={**os.environ, "LD_LIBRARY_PATH": str(bin_dir)}).stdout
     m = re.search(r"Final value: ([\d.]+)", out)
-    return "Plan valid" in out, float(m.group(1)) if m else None
+    if "Plan valid" in out:
+        return True, float(m.group(1)) if m else None
+    if any(w in out for w in ("Plan failed", "Goal not satisfied", "Plan invalid", "Bad plan description")):
+        return False, None
+    return None, None  # VAL could not read the task itself (data-network: "Problem in domain definition!")
 
 
 def ours_verdict(domain: Path, problem: Path, plan: Path) -> tuple[bool | None, float | None, str | None]:

@@ -67,7 +67,8 @@ def plan_table(rows: list[dict]) -> tuple[list[str], dict]:
     lines = ["| domain | tasks | lama-first solved | ff solved | both | ff cost ≤ lama's | VAL = ours (plans) | "
              "damaged copies rejected (VAL / ours) |", "|---|---|---|---|---|---|---|---|"]
     totals = {"tasks": 0, "lama": 0, "ff": 0, "both": 0, "cheaper_or_equal": 0, "agree": 0, "plans": 0,
-              "damaged": 0, "damaged_val": 0, "damaged_ours": 0, "cost_agree": 0, "domains_ge": 0, "domains": 0}
+              "damaged": 0, "damaged_val": 0, "damaged_ours": 0, "cost_agree": 0, "domains_ge": 0, "domains": 0,
+              "val_unread": 0}
     for domain, tasks in sorted(_by_domain(rows, "planner").items()):
         n = lama = ff = both = le = agree = plans = dmg = dval = dours = 0
         for t in tasks.values():
@@ -81,7 +82,9 @@ def plan_table(rows: list[dict]) -> tuple[list[str], dict]:
                 both += 1
                 le += b["cost"] is not None and a["cost"] is not None and b["cost"] <= a["cost"]
             for r in (a, b):
-                if r.get("solved"):
+                if r.get("solved") and r.get("val") is None:
+                    totals["val_unread"] += 1  # VAL could not read the task: no verdict to compare
+                elif r.get("solved"):
                     plans += 1
                     agree += r.get("val") == r.get("ours")
                     totals["cost_agree"] += r.get("val_cost") is not None and r.get("val_cost") == r.get("cost")
@@ -143,7 +146,8 @@ def write_table(folder: Path, doc: Path) -> None:
         "",
         f"**Plans at 60 s** ({pt['tasks']} tasks): lama-first {pt['lama']}, our ff {pt['ff']}; ff ≥ lama-first in "
         f"{pt['domains_ge']} of {pt['domains']} domains; ff's cost ≤ lama-first's on {pt['cheaper_or_equal']} of "
-        f"the {pt['both']} both solve. Verdicts: ours = VAL's on {pt['agree']} of {pt['plans']} plans, cost = VAL's "
+        f"the {pt['both']} both solve. Verdicts: ours = VAL's on {pt['agree']} of {pt['plans']} plans (VAL could not "
+        f"read the task of {pt['val_unread']} more), cost = VAL's "
         f"value on {pt['cost_agree']}; damaged copies rejected by VAL {pt['damaged_val']}, by us "
         f"{pt['damaged_ours']}, of {pt['damaged']}.",
         "",

@@ -93,6 +93,12 @@ def test_validate_endpoint(server: str) -> None:
     bad = httpx.post(server + "/v1/validate", headers=HEADERS, timeout=60,
                      json={"domain": "joint_bar_macro", "problem": f.read_text(), "plan": short}).json()
     assert bad["valid"] is False and bad["failure"]["kind"] == "goal"
+    from test_pddl_features import COST_DOMAIN, COST_PROBLEM  # a user's domain as text: upper case, action costs
+
+    priced = httpx.post(server + "/v1/validate", headers=HEADERS, timeout=60,
+                        json={"domain": COST_DOMAIN.upper(), "problem": COST_PROBLEM,
+                              "plan": "(drive a b)\n(drive b c)\n(drive c d)\n"}).json()
+    assert priced["valid"] is True and priced["cost"] == 6
 
 
 def test_openai_client_completions_stream_and_not(server: str) -> None:

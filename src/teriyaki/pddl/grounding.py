@@ -217,8 +217,7 @@ class Grounder:
         if isinstance(f, Eq):
             return GTRUE if b.get(f.left, f.left) == b.get(f.right, f.right) else GFALSE
         if isinstance(f, Not):
-            g = self.ground(f.arg, b)
-            return GFALSE if g == GTRUE else GTRUE if g == GFALSE else ("not", g)
+            return negate(self.ground(f.arg, b))
         if isinstance(f, And):
             return _and(self.ground(a, b) for a in f.args)
         if isinstance(f, Or):
@@ -255,6 +254,24 @@ def _or(parts) -> tuple:
     if not out:
         return GFALSE
     return out[0] if len(out) == 1 else ("or", tuple(dict.fromkeys(out)))
+
+
+def negate(g: tuple) -> tuple:
+    """The negation of a ground formula in negation normal form (De Morgan: `not` only on atoms), so that
+    `(not (exists (?p) (and (part ?p) (not (done ?p)))))` grounds to a conjunction of atoms, which conditions keep
+    as a bit mask and the relaxed heuristics see (assembly's goal hangs on one)."""
+    kind = g[0]
+    if kind == "true":
+        return GFALSE
+    if kind == "false":
+        return GTRUE
+    if kind == "not":
+        return g[1]
+    if kind == "and":
+        return _or(negate(x) for x in g[1])
+    if kind == "or":
+        return _and(negate(x) for x in g[1])
+    return ("not", g)
 
 
 def evaluate(g: tuple, state: int) -> bool:
