@@ -252,3 +252,29 @@ def test_learn_and_plan_task_with_axioms_and_costs(tmp_path: Path) -> None:
     task = Task(d, load_problem_text(tasks[-1].read_text(), d))
     result = validate(task, parse_plan(Path(summary["plan_file"]).read_text()))
     assert result.valid and result.cost == summary["cost"] == 1 + 2 + 3 + 1 + 2 + 3 + 1 + 2  # the chain, no side door
+
+
+def test_ff_kernels_agree_on_costs_axioms_and_adl() -> None:
+    from teriyaki.planners.compiled_ff import CompiledFF, compiled_available
+    from teriyaki.planners.relaxed import FF
+
+    if not compiled_available():
+        pytest.skip("the compiled FF kernel is not built")
+    cost_task = None
+    for domain, problem in ((COST_DOMAIN, COST_PROBLEM), (AXIOM_DOMAIN, AXIOM_PROBLEM), (LAMP_DOMAIN, LAMP_PROBLEM)):
+        d = load_domain_text(domain)
+        task = Task(d, load_problem_text(problem, d))
+        cost_task = cost_task or task
+        for cost_type in ("one", "plusone"):
+            compiled, numpy_ff = CompiledFF(task, cost_type), FF(task, cost_type)
+            frontier, seen = [task.init], {task.init}
+            while frontier:  # every reachable state (the tasks are tiny)
+                s = frontier.pop()
+                assert compiled.evaluate(s) == numpy_ff.evaluate(s), (domain[:30], cost_type, task.facts(s))
+                for t in task.successor_states(s):
+                    if t not in seen:
+                        seen.add(t)
+                        frontier.append(t)
+    # costs + 1: three roads (2 + 3 + 4) beat the teleport (11); unit costs: the teleport, one action
+    assert CompiledFF(cost_task, "plusone").evaluate(cost_task.init)[0] == 9
+    assert CompiledFF(cost_task, "one").evaluate(cost_task.init)[0] == 1

@@ -32,7 +32,7 @@ class CompiledFF:
 
     kernel = "c"
 
-    def __init__(self, task: Task) -> None:
+    def __init__(self, task: Task, cost_type: str = "one") -> None:
         if FFCore is None:
             raise TeriyakiError("the compiled FF kernel (teriyaki.planners._ffcore) is not built: reinstall with a "
                                 "C compiler present (pip install -e .), or set TERIYAKI_FF=numpy")
@@ -42,7 +42,7 @@ class CompiledFF:
         pre_starts, pre_atoms = _csr(pre_lists)
         add_starts, add_atoms = _csr(adds)
         goal = array("i", dict.fromkeys(atom_ids(task.goal.pos)))  # distinct, in order
-        weights = operator_weights(task, owner)
+        weights = operator_weights(task, owner, cost_type)
         self._core = FFCore(self.n, pre_starts, pre_atoms, add_starts, add_atoms, array("i", owner), goal,
                             array("i", weights) if any(w != 1 for w in weights) else None)
         self.goal_neg = task.goal.neg
@@ -73,17 +73,18 @@ class CompiledFF:
 _KERNELS: weakref.WeakKeyDictionary[Task, dict[str, CompiledFF | FF]] = weakref.WeakKeyDictionary()
 
 
-def make_ff(task: Task) -> CompiledFF | FF:
+def make_ff(task: Task, cost_type: str = "one") -> CompiledFF | FF:
     """The FF kernel TERIYAKI_FF asks for: `auto` (default: compiled where built, else numpy), `c` (compiled,
-    an error where it was not built) or `numpy`; built once per task."""
+    an error where it was not built) or `numpy`; built once per task and cost type (relaxed.operator_weights)."""
     choice = os.environ.get("TERIYAKI_FF", "auto")
     if choice not in ("auto", "c", "numpy"):
         raise TeriyakiError(f"TERIYAKI_FF={choice!r}: expected auto, c or numpy")
     kind = "c" if choice == "c" or (choice == "auto" and FFCore is not None) else "numpy"
     kernels = _KERNELS.setdefault(task, {})
-    if kind not in kernels:
-        kernels[kind] = CompiledFF(task) if kind == "c" else FF(task)
-    return kernels[kind]
+    key = kind if cost_type == "one" else f"{kind}-{cost_type}"
+    if key not in kernels:
+        kernels[key] = CompiledFF(task, cost_type) if kind == "c" else FF(task, cost_type)
+    return kernels[key]
 
 
 def _csr(lists: list[list[int]]) -> tuple[array, array]:

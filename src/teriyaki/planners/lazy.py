@@ -40,14 +40,15 @@ LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None, boost: int = 1000,
             preferred: Callable[[int, list[GroundAction]], Collection[int]] | None = None,
             preferred_share: float = 0.5, value: Callable[[int], float] | None = None,
-            value_share: float = 0.5, landmarks: bool = LANDMARKS) -> SearchResult:
+            value_share: float = 0.5, landmarks: bool = LANDMARKS, cost_type: str = "one") -> SearchResult:
     """Lazy greedy best-first search with FF and preferred operators (FD's lazy_greedy([ff], preferred=[ff]) with
     `boost`; with `landmarks`, lama-first's lazy_greedy([ff, lmcount], preferred=[ff])): a plan, not an optimal one.
     `preferred(state, applicable)` -> ids of more preferred actions; `value(state)` -> a second heuristic's
-    estimate (lower is better) for a queue of its own."""
+    estimate (lower is better) for a queue of its own. `cost_type`: how FF counts action costs ("one", as
+    lama-first; "plusone": cost + 1)."""
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
-    ff = make_ff(task)  # the compiled kernel where it was built, else numpy (same results)
+    ff = make_ff(task, cost_type)  # the compiled kernel where it was built, else numpy (same results)
     lm = LandmarkCount(task, *relaxed_operators(task)[:2]) if landmarks else None
     start = task.init if state is None else state
     queues = _Queues(preferred is not None, lm is not None, value is not None)

@@ -9,8 +9,8 @@ conditional effect gives one more (action preconditions + effect condition -> it
 preconditions and non-conjunctive conditions are dropped (a relaxation: h stays a valid estimate and
 infinity still proves a dead end, because the relaxed problem is easier than the real one).
 Costs follow h_add; the relaxed plan takes each atom's cheapest achiever (FD's `ff()` does the same). An
-operator costs its action's cost + 1 where the task has a metric (as lama-first), else 1; axiom rules cost 0;
-h is the summed cost of the relaxed plan's operators.
+operator costs 1 (lama-first's cost_type=one) or its action's cost + 1 (`plusone`); axiom rules cost 0; h is
+the summed cost of the relaxed plan's operators.
 """
 
 from __future__ import annotations
@@ -24,30 +24,88 @@ AXIOM = -1  # the owner of a relaxed operator that stands for an axiom rule, not
 
 
 def relaxed_operators(task: Task) -> tuple[list[list[int]], list[list[int]], list[int]]:
-    """The unary relaxed operators: (precondition atoms, add atoms, owning action id) per operator, one per
-    ground action and one more per conditional effect (action preconditions + effect condition), then one per
-    ground axiom rule (its condition's positive atoms -> the derived atom; owner -1: no action to prefer)."""
+    """The unary relaxed operators: (precondition atoms, add atoms, owning action id) per operator: one per ground
+    action and disjunct of its precondition, one more per conditional effect and disjunct of its condition (action
+    preconditions included), then one per ground axiom rule (owner -1: no action to prefer). A precondition's
+    disjunctions are split (up to MAX_DISJUNCTS; beyond, only its top-level atoms count), so that an ADL action's
+    relaxation still needs what some disjunct needs; negative literals are dropped."""
     pre_lists, adds, owner = [], [], []
     for a in task.actions:
-        base = list(a.pre_atoms)
-        pre_lists.append(base)
-        adds.append(list(a.add_atoms))
-        owner.append(a.id)
-        for ce in a.cond_effects:
-            pre_lists.append(sorted(set(base) | set(atom_ids(ce.cond.pos))))
-            adds.append(atom_ids(ce.add))
+        bases = [list(a.pre_atoms)] if a.plain else [sorted(d) for d in _disjunct_atoms(a.pre_formula)]
+        for base in bases:
+            pre_lists.append(base)
+            adds.append(list(a.add_atoms))
             owner.append(a.id)
+            for ce in a.cond_effects:
+                for cond in _condition_atoms(ce.cond):
+                    pre_lists.append(sorted(set(base) | cond))
+                    adds.append(atom_ids(ce.add))
+                    owner.append(a.id)
     for head, cond in task.axioms.rules() if task.axioms is not None else ():
-        pre_lists.append(atom_ids(cond.pos))
-        adds.append([head])
-        owner.append(AXIOM)
+        for atoms in _condition_atoms(cond):
+            pre_lists.append(sorted(atoms))
+            adds.append([head])
+            owner.append(AXIOM)
     return pre_lists, adds, owner
 
 
-def operator_weights(task: Task, owner: list[int]) -> list[int]:
-    """Each relaxed operator's cost in h_add and in the relaxed plan: 1 for an action where the task counts steps;
-    its cost + 1 where the task has a metric (lama's `plusone`: zero-cost actions still count); 0 for an axiom."""
-    if task.metric:
+MAX_DISJUNCTS = 8  # relaxed operators per action (or effect) from splitting its condition's disjunctions
+
+
+def _condition_atoms(c: object) -> list[set[int]]:
+    """The positive atoms of a ground Condition per disjunct (its masks, and its general part split)."""
+    pos = set(atom_ids(c.pos))
+    if c.rest is None:
+        return [pos]
+    return [pos | d for d in _disjunct_atoms(c.rest)]
+
+
+def _disjunct_atoms(g: tuple) -> list[set[int]]:
+    """The positive atoms of each disjunct of a ground formula (negation normal form: `not` only on atoms, which
+    the relaxation drops); one disjunct of the top-level atoms where there would be more than MAX_DISJUNCTS."""
+    out = _dnf(g)
+    if out is None:
+        parts = g[1] if g[0] == "and" else (g,)
+        return [{x[1] for x in parts if x[0] == "atom"}]
+    return out or [set()]  # unsatisfiable: kept with no precondition (the grounder already dropped what it could)
+
+
+def _dnf(g: tuple) -> list[set[int]] | None:
+    kind = g[0]
+    if kind == "atom":
+        return [{g[1]}]
+    if kind in ("not", "true"):
+        return [set()]
+    if kind == "false":
+        return []
+    if kind == "or":
+        out: list[set[int]] = []
+        for x in g[1]:
+            d = _dnf(x)
+            if d is None or len(out) + len(d) > MAX_DISJUNCTS:
+                return None
+            out.extend(d)
+        return out
+    acc: list[set[int]] = [set()]  # "and"
+    for x in g[1]:
+        d = _dnf(x)
+        if d is None or len(acc) * len(d) > MAX_DISJUNCTS:
+            return None
+        acc = [a | b for a in acc for b in d]
+    return acc
+
+
+COST_TYPES = ("one", "plusone")
+
+
+def operator_weights(task: Task, owner: list[int], cost_type: str = "one") -> list[int]:
+    """Each relaxed operator's cost in h_add and in the relaxed plan, 0 for an axiom rule. `one` (lama-first's
+    cost_type=one, the default): 1 per action whatever its cost; `plusone`: its cost + 1 where the task has a
+    metric (LAMA's later iterations). Measured on data-network p01 (costs 0-100): `plusone` no plan in 40 s
+    (118,240 expansions), `one` a plan in 4.8 s (cost 767; lama-first's 732)."""
+    if cost_type not in COST_TYPES:
+        raise ValueError(f"cost_type {cost_type!r}: expected one of {COST_TYPES}")
+    if task.metric and cost_type == "plusone":
         costs = [round(a.cost) + 1 for a in task.actions]
         return [0 if o == AXIOM else costs[o] for o in owner]
     return [0 if o == AXIOM else 1 for o in owner]
@@ -59,14 +117,14 @@ class FF:
 
     kernel = "numpy"
 
-    def __init__(self, task: Task) -> None:
+    def __init__(self, task: Task, cost_type: str = "one") -> None:
         self.n = n = len(task.atoms)
         pre_lists, adds, owner = relaxed_operators(task)
         # Every operator also needs the always-true atom n, so no precondition list is empty (reduceat).
         self.pre_atoms = np.array([i for p in pre_lists for i in (*p, n)], dtype=np.int32)
         self.pre_starts = np.cumsum([0] + [len(p) + 1 for p in pre_lists[:-1]], dtype=np.int32)
         self.owner = np.array(owner, dtype=np.int32)
-        self.weight = np.array(operator_weights(task, owner), dtype=np.float64)
+        self.weight = np.array(operator_weights(task, owner, cost_type), dtype=np.float64)
         self.op_pre = pre_lists
         edges = sorted((atom, op) for op, add in enumerate(adds) for atom in add)
         self.edge_atom = np.array([e[0] for e in edges], dtype=np.int32)
