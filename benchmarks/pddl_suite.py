@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 SUITE = Path(os.environ.get("TERIYAKI_FD_SUITE", "/tmp/suite/fd-benchmarks"))
 ARCHIVE = ROOT.parent / "shared" / "fd-benchmarks" / "fd-benchmarks.tar.xz"
 OUT = ROOT / "reports" / "pddl_suite"
-MEMORY = 8 << 30
+MEMORY_GIB = 8
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "src"))
 
@@ -72,23 +72,11 @@ def tasks(every: int = 1, domains: list[str] | None = None) -> list[tuple[str, P
 
 
 # ---------------------------------------------------------------- workers (each in its own process)
-def _limit_memory() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
-
-
 def run_child(cmd: list[str], limit: float) -> tuple[int | None, str, float]:
-    """(exit code or None on timeout, output, seconds)."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, preexec_fn=_limit_memory,
-                            start_new_session=True, env={**os.environ, "TERIYAKI_CACHE_DIR": "off"})
-    try:
-        out, _ = proc.communicate(timeout=limit)
-        code: int | None = proc.returncode
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, 9)
-        out, _ = proc.communicate()
-        code = None
-    return code, out, time.perf_counter() - t0
+    """(exit code or None on timeout, output, seconds) of one process under the limit and 8 GiB."""
+    from ipc2023 import run_limited  # noqa: PLC0415
+
+    return run_limited(cmd, limit, MEMORY_GIB, grace=0.0)
 
 
 def worker_read(domain: str, problem: str) -> None:
@@ -282,6 +270,7 @@ def _append(path: Path, rows: list[dict], commit: str | None) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
+    os.environ["TERIYAKI_CACHE_DIR"] = "off"  # every read and grounding measured from scratch
     if argv[:1] == ["_read"]:
         worker_read(argv[1], argv[2])
         return
