@@ -51,12 +51,13 @@ def _limits(memory_gib: float):
     return apply
 
 
-def run_limited(cmd: list[str], limit: float, memory_gib: float, grace: float = 5.0) -> tuple[int | None, str, float]:
+def run_limited(cmd: list[str], limit: float, memory_gib: float, grace: float = 5.0,
+                cwd: Path | None = None) -> tuple[int | None, str, float]:
     """Exit code (None on timeout), output and wall time of one planner process under the limits (killed `grace`
     seconds after `limit`: a planner that keeps its own limit gets to write its plan)."""
     t0 = time.perf_counter()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+    with subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=cwd,
                           preexec_fn=_limits(memory_gib), start_new_session=True) as proc:
         try:
             out, _ = proc.communicate(timeout=limit + grace)

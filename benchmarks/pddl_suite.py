@@ -73,10 +73,12 @@ def tasks(every: int = 1, domains: list[str] | None = None) -> list[tuple[str, P
 
 # ---------------------------------------------------------------- workers (each in its own process)
 def run_child(cmd: list[str], limit: float) -> tuple[int | None, str, float]:
-    """(exit code or None on timeout, output, seconds) of one process under the limit and 8 GiB."""
+    """(exit code or None on timeout, output, seconds) of one process under the limit and 8 GiB, in a scratch
+    folder (Fast Downward writes its output.sas where it runs)."""
     from ipc2023 import run_limited  # noqa: PLC0415
 
-    return run_limited(cmd, limit, MEMORY_GIB, grace=0.0)
+    with tempfile.TemporaryDirectory(prefix="pddl-suite-") as scratch:
+        return run_limited(cmd, limit, MEMORY_GIB, grace=0.0, cwd=Path(scratch))
 
 
 def worker_read(domain: str, problem: str) -> None:
