@@ -239,8 +239,9 @@ def run(kind: str, args: argparse.Namespace) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / f"{kind}.jsonl"
     commit = head_commit()
-    done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"))
-            if not args.rerun or r.get("commit") == commit}
+    done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"), newest=True)
+            if (not args.rerun or r.get("commit") == commit)
+            and not (args.rerun_before and _older(r.get("commit"), args.rerun_before))}
     chosen = tasks(args.every, args.domains.split(",") if args.domains else None)
     if kind == "frontends" or args.first:  # the first task of each domain
         chosen = [t for i, t in enumerate(chosen) if i == 0 or t[0].split("/")[0] != chosen[i - 1][0].split("/")[0]]
@@ -264,6 +265,14 @@ def run(kind: str, args: argparse.Namespace) -> None:
         print(f"[{i}/{len(todo)}] {name} {short}", file=sys.stderr, flush=True)
 
 
+def _older(commit: str | None, than: str) -> bool:
+    """Whether `commit` comes before `than` in the history (rows of code older than `than`)."""
+    if not commit or commit == than:
+        return False
+    r = subprocess.run(["git", "merge-base", "--is-ancestor", commit, than], cwd=ROOT, capture_output=True)
+    return r.returncode == 0
+
+
 def _append(path: Path, rows: list[dict], commit: str | None) -> None:
     with open(path, "a") as f:
         for r in rows:
@@ -283,6 +292,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--domains", default=None, help="comma-separated suite domains (default: all 90)")
     ap.add_argument("--rerun", action="store_true", help="re-run tasks whose rows come from another commit")
     ap.add_argument("--first", action="store_true", help="only the first task of each domain (a quick sample)")
+    ap.add_argument("--rerun-before", default=None, metavar="COMMIT",
+                    help="re-run tasks whose rows come from commits before COMMIT (the same code since)")
     ap.add_argument("--executor", choices=["local", "ray"], default="local")
     ap.add_argument("--ray-address", default=None)
     args = ap.parse_args(argv)
