@@ -13,8 +13,9 @@ import os
 import weakref
 from array import array
 
-from ..pddl import Task, TeriyakiError, atom_ids
-from .relaxed import AXIOM, FF, INF, operator_weights, relaxed_operators
+from ..pddl import Task, TeriyakiError
+from .relaxation import AXIOM, relaxed_task
+from .relaxed import FF, INF, operator_weights
 
 try:
     from ._ffcore import FFCore
@@ -36,31 +37,32 @@ class CompiledFF:
         if FFCore is None:
             raise TeriyakiError("the compiled FF kernel (teriyaki.planners._ffcore) is not built: reinstall with a "
                                 "C compiler present (pip install -e .), or set TERIYAKI_FF=numpy")
-        pre_lists, adds, owner = relaxed_operators(task)
-        self.n = len(task.atoms)
+        rt = self.relaxed = relaxed_task(task)
+        pre_lists, adds, owner = rt.pre_lists, rt.adds, rt.owner
+        self.n = rt.size
         self.nbytes = (self.n + 7) // 8
         pre_starts, pre_atoms = _csr(pre_lists)
         add_starts, add_atoms = _csr(adds)
-        goal = array("i", dict.fromkeys(atom_ids(task.goal.pos)))  # distinct, in order
+        goal = array("i", dict.fromkeys(rt.goal))  # distinct, in order
         weights = operator_weights(task, owner, cost_type)
         self._core = FFCore(self.n, pre_starts, pre_atoms, add_starts, add_atoms, array("i", owner), goal,
                             array("i", weights) if any(w != 1 for w in weights) else None)
-        self.goal_neg = task.goal.neg
+        self.goal_neg = rt.goal_neg_unseen
         self.n_ops = len(owner)
 
     def __call__(self, state: int) -> float:
         return self.evaluate(state)[0]
 
     def reachable_operators(self, state: int) -> bytearray:
-        """One byte per relaxed operator (`relaxed_operators`' order): 1 where the delete relaxation reaches its
+        """One byte per relaxed operator (`relaxation.RelaxedTask`'s order): 1 where the delete relaxation reaches its
         preconditions from `state`."""
         out = bytearray(self.n_ops)
-        self._core.reachable(state.to_bytes(self.nbytes, "little"), out)
+        self._core.reachable(self.relaxed.extend(state).to_bytes(self.nbytes, "little"), out)
         return out
 
     def evaluate(self, state: int) -> tuple[float, set[int]]:
         """FF's heuristic value of `state` (INF if the goal is relaxed-unreachable) and its helpful actions' ids."""
-        h, helpful = self._core.evaluate(state.to_bytes(self.nbytes, "little"))
+        h, helpful = self._core.evaluate(self.relaxed.extend(state).to_bytes(self.nbytes, "little"))
         if h < 0:
             return INF, set()
         # A negative goal atom that holds needs at least one more action (as relaxed.FF).

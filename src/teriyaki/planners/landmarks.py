@@ -21,22 +21,27 @@ import time
 from collections import deque
 
 from ..pddl import Task
+from .relaxation import relaxed_task
 
 
 class LandmarkCount:
-    """`accepted(parent_accepted, state)` and `h(accepted, state)` for one task; `landmarks` is the bit set."""
+    """`accepted(parent_accepted, state)` and `h(accepted, state)` for one task; `landmarks` is the bit set over
+    the relaxation's facts (`relaxation.py`: "not p" facts included, so a negative goal is a landmark too)."""
 
-    def __init__(self, task: Task, pre_lists: list[list[int]], adds: list[list[int]], seconds: float = 5.0) -> None:
-        self.goal = task.goal.pos
-        self.landmarks = _zhu_givan(task.init, pre_lists, adds, self.goal, time.perf_counter() + seconds)
+    def __init__(self, task: Task, seconds: float = 5.0) -> None:
+        self.relaxed = rt = relaxed_task(task)
+        self.goal = sum(1 << g for g in set(rt.goal))
+        self.landmarks = _zhu_givan(rt.extend(task.init), rt.pre_lists, rt.adds, self.goal,
+                                    time.perf_counter() + seconds)
 
     def accepted(self, parent: int | None, state: int) -> int:
         """The landmarks accepted in `state` reached from a state with `parent` accepted (None: the start)."""
-        return (parent or 0) | (self.landmarks & state)
+        return (parent or 0) | (self.landmarks & self.relaxed.extend(state))
 
     def h(self, accepted: int, state: int) -> int:
-        """Landmarks still to reach plus goal atoms reached before but false now."""
-        return (self.landmarks & ~accepted).bit_count() + (self.goal & accepted & ~state).bit_count()
+        """Landmarks still to reach plus goal facts reached before but false now."""
+        facts = self.relaxed.extend(state)
+        return (self.landmarks & ~accepted).bit_count() + (self.goal & accepted & ~facts).bit_count()
 
 
 def _zhu_givan(init: int, pre_lists: list[list[int]], adds: list[list[int]], goal: int, deadline: float) -> int:

@@ -32,7 +32,7 @@ from ..pddl import GroundAction, Task
 from .base import Deadline, PlannerTimeout, SearchResult
 from .compiled_ff import make_ff
 from .landmarks import LandmarkCount
-from .relaxed import INF, relaxed_operators
+from .relaxed import INF
 
 LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl_suite.md)
 
@@ -49,7 +49,7 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
     ff = make_ff(task, cost_type)  # the compiled kernel where it was built, else numpy (same results)
-    lm = LandmarkCount(task, *relaxed_operators(task)[:2]) if landmarks else None
+    lm = LandmarkCount(task) if landmarks else None
     start = task.init if state is None else state
     queues = _Queues(preferred is not None, lm is not None, value is not None)
     policy, judge = _Budget(preferred, preferred_share, t0), _Budget(value, value_share, t0)
