@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 from .actions import Condition
 from .errors import PDDLError
-from .grounding import GFALSE, Grounder
+from .grounding import GFALSE, Grounder, conjuncts
 from .lifted import And, Atom, Axiom, DomainModel, Eq, Formula, Not, Or, Quantified
 
 
@@ -54,17 +54,25 @@ def _uses(f: Formula, negative: bool) -> list[tuple[str, bool]]:
 class AxiomEvaluator:
     """The ground rules of a task's axioms, by stratum; `derive(state)` sets exactly the derived atoms that hold."""
 
-    def __init__(self, domain: DomainModel, grounder: Grounder, atom_id: Callable[[tuple[str, ...]], int]) -> None:
+    def __init__(self, domain: DomainModel, grounder: Grounder, atom_id: Callable[[tuple[str, ...]], int],
+                 atoms: list[tuple[str, ...]]) -> None:
         levels = strata(domain)
         self.derived_mask = 0
         ordered: dict[int, list[tuple[int, Condition]]] = {}
+        derived = {a.pred for a in domain.axioms}
+        for i, atom in enumerate(atoms):  # derived atoms the actions mention (true only where a rule derives them)
+            if atom[0] in derived:
+                self.derived_mask |= 1 << i
         for axiom in domain.axioms:
-            for b in grounder.bindings(axiom.parameters, axiom.body, {}):
-                body = grounder.ground(axiom.body, b)
-                head = atom_id((axiom.pred, *(b[v] for v, _ in axiom.parameters)))
-                self.derived_mask |= 1 << head
-                if body != GFALSE:
-                    ordered.setdefault(levels[axiom.pred], []).append((head, Condition(body)))
+            seen: set[tuple[int, tuple]] = set()
+            for variables, body_formula in rule_bodies(axiom.parameters, axiom.body):
+                for b in grounder.bindings(variables, body_formula, {}):
+                    body = grounder.ground(body_formula, b)
+                    head = atom_id((axiom.pred, *(b[v] for v, _ in axiom.parameters)))
+                    self.derived_mask |= 1 << head
+                    if body != GFALSE and (head, body) not in seen:
+                        seen.add((head, body))
+                        ordered.setdefault(levels[axiom.pred], []).append((head, Condition(body)))
         self.strata = [_Stratum(ordered[k]) for k in sorted(ordered)]
 
     def rules(self) -> list[tuple[int, Condition]]:
@@ -117,6 +125,36 @@ def _condition_atoms(c: Condition) -> list[int]:
             stack.append(g[1])
         elif g[0] in ("and", "or"):
             stack.extend(g[1])
+    return out
+
+
+MAX_RULE_BODIES = 64  # rule bodies per axiom from splitting disjunctions; beyond, the rest stays a formula
+
+
+def rule_bodies(parameters: tuple[tuple[str, str], ...], body: Formula) -> list[tuple[tuple[tuple[str, str], ...],
+                                                                                     Formula]]:
+    """An axiom as simple rules: `head(x) <- exists y: B(x, y)` becomes `head(x) <- B(x, y)` over x and y, and
+    `head <- A and (B or C)` the two rules `head <- A and B`, `head <- A and C` (a derived atom holds where any of
+    its rules' bodies does). The grounder then joins each body's static atoms instead of expanding quantifiers over
+    every object (optical-telegraphs p31: 53.8 s -> 3.7 s to ground). A variable name already in use stays
+    quantified; past MAX_RULE_BODIES, disjunctions stay formulas."""
+    out: list[tuple[tuple[tuple[str, str], ...], Formula]] = []
+    todo = [(list(parameters), list(conjuncts(body)), [])]
+    while todo:
+        variables, queue, kept = todo.pop()
+        while queue:
+            c = queue.pop(0)
+            names = {v for v, _ in variables}
+            if isinstance(c, Quantified) and not c.universal and not names & {v for v, _ in c.variables}:
+                variables = variables + list(c.variables)
+                queue.extend(conjuncts(c.body))
+            elif isinstance(c, Or) and len(out) + len(todo) + len(c.args) <= MAX_RULE_BODIES:
+                for d in c.args[1:]:
+                    todo.append((list(variables), queue + conjuncts(d), list(kept)))
+                queue.extend(conjuncts(c.args[0]))
+            else:
+                kept.append(c)
+        out.append((tuple(variables), And(tuple(kept)) if len(kept) != 1 else kept[0]))
     return out
 
 

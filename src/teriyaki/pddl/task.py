@@ -316,7 +316,7 @@ class _GroundActions:
         self.axioms = None
         if axioms:  # rules over the same atom table (derived atoms are fluents like the others)
             grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id)
-            self.axioms = AxiomEvaluator(task.domain, grounder, self.atom_id)
+            self.axioms = AxiomEvaluator(task.domain, grounder, self.atom_id, list(self.atoms))
         self.action_index = {(a.name, a.args): a for a in self.actions}
         self.generator = SuccessorGenerator(self.actions, len(self.atoms))
         self.successor_cache: dict[int, tuple[int, ...]] = {}
