@@ -38,7 +38,8 @@ def read_table(rows: list[dict]) -> tuple[list[str], dict]:
                 totals["missing"] += 1
                 continue
             n += 1
-            ok_read = "read_s" in ours or "timeout" in ours.get("error", "")  # a timeout read the file first
+            # a timeout or the memory limit came while grounding: the files were read (the reader needs < 1 s)
+            ok_read = "read_s" in ours or ours.get("error", "").startswith(("timeout", "memory limit"))
             ok_ground = "ground_s" in ours
             ok_fd = "translate_s" in theirs
             read += ok_read or ok_ground
