@@ -206,18 +206,19 @@ def measure_plan(name: str, problem: Path, domain: Path | None, limit: float) ->
 
 
 # ---------------------------------------------------------------- front ends: which reader reads the suite
-_FRONTENDS = {
-    "teriyaki": "from teriyaki.pddl.syntax import load_domain, load_problem\nload_problem(P, load_domain(D))",
-    "pddl": "from pddl import parse_domain, parse_problem\nparse_domain(D); parse_problem(P)",
-    "fd-parser": "from fast_downward.translate import pddl_parser\npddl_parser.open(D, P)",
+_FRONTENDS = {  # (import, parse): only the parse is timed
+    "teriyaki": ("from teriyaki.pddl.syntax import load_domain, load_problem", "load_problem(P, load_domain(D))"),
+    "pddl": ("from pddl import parse_domain, parse_problem", "parse_domain(D); parse_problem(P)"),
+    "fd-parser": ("from fast_downward.translate import pddl_parser", "pddl_parser.open(D, P)"),
 }
 
 
 def measure_frontends(name: str, problem: Path, domain: Path | None, limit: float) -> list[dict]:
-    """Each reader in its own process: parse the domain and the problem (no grounding); seconds or the error."""
+    """Each reader in its own process: parse the domain and the problem (no grounding; imports not timed); seconds
+    or the error."""
     rows = []
-    for tool, body in _FRONTENDS.items():
-        code = (f"import sys, time\nD, P = sys.argv[1], sys.argv[2]\nt = time.perf_counter()\n{body}\n"
+    for tool, (imports, body) in _FRONTENDS.items():
+        code = (f"import sys, time\n{imports}\nD, P = sys.argv[1], sys.argv[2]\nt = time.perf_counter()\n{body}\n"
                 "print('SECONDS', time.perf_counter() - t)")
         status, out, seconds = run_child([sys.executable, "-c", code, str(domain), str(problem)], limit)
         row = {"task": name, "tool": tool, "seconds": round(seconds, 3)}
