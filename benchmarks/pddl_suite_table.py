@@ -118,8 +118,9 @@ def frontend_table(rows: list[dict]) -> list[str]:
         times = sorted(r["parse_s"] for r in ok)
         slow = max(ok, key=lambda r: r["parse_s"]) if ok else None
         shown = ", ".join(bad[:12]) + (f" and {len(bad) - 12} more" if len(bad) > 12 else "")
-        slowest = f"{slow['parse_s']:.2f} s ({slow['task'].split('/')[0]})" if slow else "—"
-        lines.append(f"| {tool} | {len(ok)} of {len(got)} | {_median(times)} s | {slowest} | {shown} |")
+        slowest = f"{slow['parse_s'] * 1000:.0f} ms ({slow['task'].split('/')[0]})" if slow else "—"
+        median = f"{statistics.median(times) * 1000:.1f} ms" if times else "—"
+        lines.append(f"| {tool} | {len(ok)} of {len(got)} | {median} | {slowest} | {shown} |")
     return lines
 
 
