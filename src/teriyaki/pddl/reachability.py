@@ -247,7 +247,7 @@ def _derive(rule: _Rule, b: dict[str, str], reached: set[Fact], new: set[Fact]) 
 
 class ReachableJoin:
     """Bindings of a schema's (or an effect's) variables whose positive atoms all hold in the static facts or in the
-    relaxed-reachable atoms; the reachable atoms are computed on first use (`reached`)."""
+    relaxed-reachable atoms; the reachable atoms are computed on first use."""
 
     def __init__(self, domain: DomainModel, static_preds: set[str], static_facts: set[Fact], init: set[Fact],
                  objects_of_type: dict[str, list[str]]) -> None:
@@ -265,14 +265,14 @@ class ReachableJoin:
     def join(self, variables: tuple[tuple[str, str], ...], condition: Formula,
              fixed: dict[str, str]) -> Iterator[dict[str, str]]:
         if self.index is None:
-            domain, static_preds, static_facts, init, objects_of_type = self.args
+            static_facts = self.args[2]
             self.index = GrowingIndex(static_facts | reachable_atoms(*self.args))
         body = tuple(a for a in _positive(condition) if any(x.startswith("?") for x in a.args))
         key = (variables, body, frozenset(fixed))
         rule = self.rules.get(key)
         if rule is None:
             rule = self.rules[key] = _Rule(variables, body, [])
-            rule.plan(-1, frozenset(fixed))
+            rule.plan(-1, frozenset(fixed))  # compiled (and cached) with the fixed variables bound first
         holds = all((a.pred, *a.args) in self.index.facts for a in _positive(condition)
                     if not any(x.startswith("?") for x in a.args))
         return _join(self.index, self.typed, self.objects_of_type, rule, rule.plan(-1), fixed) if holds else iter(())

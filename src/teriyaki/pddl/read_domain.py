@@ -63,7 +63,6 @@ class _Declarations:
     def __init__(self, r: Reader) -> None:
         self.r = r
         self.requirements: set[str] = set()
-        self.declared = False
         self.unknown: list[str] = []
         self.functions: dict[str, tuple[str, ...]] = {}
 
@@ -72,7 +71,6 @@ class _Declarations:
         getattr(self, "read_" + key[1:])(part)
 
     def read_requirements(self, part: Node) -> None:
-        self.declared = True
         for x in part[1:]:
             if not isinstance(x, str) or not x.startswith(":"):
                 raise self.r.error(f"expected a requirement (:name), found {x if isinstance(x, str) else 'a list'}",
