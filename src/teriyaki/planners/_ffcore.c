@@ -8,6 +8,7 @@
  * form (operator i's preconditions are pre_atoms[pre_starts[i]:pre_starts[i+1]], one start past the end);
  * weight: each operator's cost in h_add and in the relaxed plan (default 1 each; lama's cost + 1 where a task
  * has action costs, 0 for an axiom rule). Weights are non-negative, so costs still pop in increasing order.
+ * h counts each owner (ground action) once, however many of its operators (conditional effects) the plan uses.
  * evaluate(state: bytes, little-endian bit set over atoms) -> (h or -1 for a relaxed dead end,
  *                                                               list of owner ids of helpful operators)
  */
@@ -27,6 +28,7 @@ typedef struct {
     /* per-evaluation scratch, allocated once */
     int64_t *cost, *op_cost;
     int32_t *unsat, *supporter, *mark_atom, *mark_op, *stack;
+    int32_t *mark_owner, n_owners;         /* owner -> generation it was counted in (each action once) */
     uint8_t *is_goal;
     int64_t *heap_key;
     int32_t *heap_atom;
@@ -65,7 +67,8 @@ static void ffcore_dealloc(FFCore *self) {
     void *ptrs[] = {self->op_npre, self->op_add_start, self->op_add, self->owner, self->goal, self->weight,
                     self->pre_of_start,
                     self->pre_of, self->op_pre_start, self->op_pre, self->zero_pre_ops, self->cost, self->op_cost,
-                    self->unsat, self->supporter, self->mark_atom, self->mark_op, self->stack, self->is_goal,
+                    self->unsat, self->supporter, self->mark_atom, self->mark_op, self->mark_owner, self->stack,
+                    self->is_goal,
                     self->heap_key, self->heap_atom, self->bucket_head, self->pool_atom, self->pool_next};
     for (size_t i = 0; i < sizeof(ptrs) / sizeof(ptrs[0]); i++) free(ptrs[i]);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -139,6 +142,10 @@ static int ffcore_init(FFCore *self, PyObject *args, PyObject *kw) {
     self->mark_atom = calloc((size_t)n_atoms + 1, sizeof(int32_t));
     self->mark_op = calloc((size_t)n_ops + 1, sizeof(int32_t));
     self->stack = malloc((size_t)(n_atoms + n_g + 1) * sizeof(int32_t));
+    self->n_owners = 0;
+    for (int32_t op = 0; op < n_ops; op++)
+        if (self->owner[op] >= self->n_owners) self->n_owners = self->owner[op] + 1;
+    self->mark_owner = calloc((size_t)self->n_owners + 1, sizeof(int32_t));
     self->is_goal = calloc((size_t)n_atoms + 1, 1);
     self->heap_cap = (int64_t)n_atoms + 16;
     self->heap_key = malloc((size_t)self->heap_cap * sizeof(int64_t));
@@ -148,7 +155,8 @@ static int ffcore_init(FFCore *self, PyObject *args, PyObject *kw) {
     self->pool_atom = malloc((size_t)self->pool_cap * sizeof(int32_t));
     self->pool_next = malloc((size_t)self->pool_cap * sizeof(int32_t));
     if (!self->op_npre || !self->pre_of_start || !self->pre_of || !self->zero_pre_ops || !self->cost ||
-        !self->op_cost || !self->unsat || !self->supporter || !self->mark_atom || !self->mark_op || !self->stack ||
+        !self->op_cost || !self->unsat || !self->supporter || !self->mark_atom || !self->mark_op || !self->mark_owner ||
+        !self->stack ||
         !self->is_goal || !self->heap_key || !self->heap_atom || !self->bucket_head || !self->pool_atom ||
         !self->pool_next) {
         PyErr_NoMemory();
@@ -360,7 +368,11 @@ static PyObject *ffcore_evaluate(FFCore *s, PyObject *arg) {
         int32_t op = s->supporter[g];
         if (s->mark_op[op] == gen) continue;
         s->mark_op[op] = gen;
-        marked += s->weight[op];
+        int32_t who = s->owner[op]; /* an action with several conditional effects in the plan counts once, as FD */
+        if (who < 0 || s->mark_owner[who] != gen) {
+            if (who >= 0) s->mark_owner[who] = gen;
+            marked += s->weight[op];
+        }
         if (s->op_cost[op] == 0) { /* every precondition holds now: a helpful action */
             PyObject *id = PyLong_FromLong(s->owner[op]);
             if (!id || PyList_Append(helpful, id) < 0) {

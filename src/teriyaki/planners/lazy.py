@@ -35,12 +35,14 @@ from .landmarks import LandmarkCount
 from .relaxed import INF
 
 LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl_suite.md)
+LM_PREFERRED = True  # and the landmark count's preferred operators beside FF's, as lama-first
 
 
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None, boost: int = 1000,
             preferred: Callable[[int, list[GroundAction]], Collection[int]] | None = None,
             preferred_share: float = 0.5, value: Callable[[int], float] | None = None,
-            value_share: float = 0.5, landmarks: bool = LANDMARKS, cost_type: str = "one") -> SearchResult:
+            value_share: float = 0.5, landmarks: bool = LANDMARKS, cost_type: str = "one",
+            lm_preferred: bool = LM_PREFERRED) -> SearchResult:
     """Lazy greedy best-first search with FF and preferred operators (FD's lazy_greedy([ff], preferred=[ff]) with
     `boost`; with `landmarks`, lama-first's lazy_greedy([ff, lmcount], preferred=[ff])): a plan, not an optimal one.
     `preferred(state, applicable)` -> ids of more preferred actions; `value(state)` -> a second heuristic's
@@ -86,6 +88,8 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
             if expanded & 15 == 0:
                 deadline.check()
             actions = applicable(s)
+            if lm is not None and lm_preferred:
+                helpful = helpful | lm.preferred(acc, s, [a.id for a in actions])
             queues.push_successors(s, actions, h, helpful, policy(s, actions) or (), h_lm, judge(s))
             generated += len(actions)
     except PlannerTimeout as e:

@@ -111,5 +111,8 @@ class FF:
                 stack.extend(p for p in self.op_pre[op] if cost[p] > 0)
         helpful = {int(self.owner[op]) for op in marked if op_cost[op] == self.weight[op]} - {AXIOM}
         # A negative goal atom that holds needs at least one more action; the relaxation cannot see which.
-        return float(sum(self.weight[op] for op in marked) + bool(state & self.goal_neg)), helpful
+        # Each action counts once, however many of its operators (conditional effects) the plan uses (as FD).
+        counted = {int(self.owner[op]): self.weight[op] for op in marked}
+        h = sum(w for o, w in counted.items() if o != AXIOM)
+        return float(h + bool(state & self.goal_neg)), helpful
 
