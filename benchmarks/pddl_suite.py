@@ -246,7 +246,7 @@ def run(kind: str, args: argparse.Namespace) -> None:
     chosen = tasks(args.every, args.domains.split(",") if args.domains else None)
     if kind == "frontends" or args.first:  # the first task of each domain
         chosen = [t for i, t in enumerate(chosen) if i == 0 or t[0].split("/")[0] != chosen[i - 1][0].split("/")[0]]
-    todo = [t for t in chosen if t[0] not in done]
+    todo = _round_robin([t for t in chosen if t[0] not in done])
     measure = {"read": measure_read, "plan": measure_plan, "frontends": measure_frontends}[kind]
     print(f"{len(todo)} tasks to run ({len(done)} done)", file=sys.stderr)
     if args.executor == "ray":
@@ -264,6 +264,18 @@ def run(kind: str, args: argparse.Namespace) -> None:
         short = " ".join(f"{r.get('tool') or r.get('planner')}={'err' if 'error' in r else r.get('seconds')}"
                          for r in rows)
         print(f"[{i}/{len(todo)}] {name} {short}", file=sys.stderr, flush=True)
+
+
+def _round_robin(todo: list[tuple[str, Path, Path | None]]) -> list[tuple[str, Path, Path | None]]:
+    """The tasks ordered one per domain at a time (each domain's first, then each one's second, ...), so a run
+    stopped part-way has sampled every domain alike."""
+    rank: dict[str, int] = {}
+    keyed = []
+    for t in todo:
+        d = t[0].split("/")[0]
+        rank[d] = rank.get(d, -1) + 1
+        keyed.append((rank[d], d, t))
+    return [t for _, _, t in sorted(keyed, key=lambda k: (k[0], k[1]))]
 
 
 def _older(commit: str | None, than: str) -> bool:
