@@ -95,12 +95,26 @@ def _solve_on_limit(args: argparse.Namespace, seconds: float) -> int:
 
 
 def add_generate(sub: argparse._SubParsersAction) -> None:
-    g = sub.add_parser("generate", help="write random problems of a domain family (built-in or a plug-in)")
-    g.add_argument("--domain", required=True, help=FAMILY_HELP + " with --generator")
+    g = sub.add_parser("generate", help="write random problems of a domain: a family (built-in or a plug-in), "
+                       "random walks from an example task, or a generator command")
+    g.add_argument("--domain", "--domain-file", dest="domain", required=True,
+                   help=FAMILY_HELP + " with --generator, --example or --generator-cmd")
     g.add_argument("--n", type=int, required=True, help="number of distinct problems")
     g.add_argument("--seed", type=int, default=0)
     g.add_argument("--out", required=True, help="output folder (gets domain.pddl and problems/)")
     add_source_options(g)
+    w = g.add_argument_group("any domain", "no generator code: tasks by random walks from an example task's initial "
+                             "state (solvable by construction), or the problems a command prints")
+    w.add_argument("--example", metavar="TASK", help="example task: new tasks keep its objects, static facts and "
+                   "costs; initial states and goals come from random walks")
+    w.add_argument("--init-steps", default="0:30", metavar="MIN:MAX", help="walk from the example's initial state "
+                   "to a new one (default 0:30)")
+    w.add_argument("--goal-steps", default="3:40", metavar="MIN:MAX", help="further walk to the state the goal is "
+                   "drawn from (default 3:40)")
+    w.add_argument("--goal-size", type=int, help="goal atoms per task (default: as many as the example's goal)")
+    w.add_argument("--generator-cmd", metavar="'CMD {seed} {size}'", help="a shell command that prints one "
+                   "problem (the field's generators): {seed} and {size} are filled in per problem")
+    w.add_argument("--size", action="append", default=[], help="value(s) for {size}, cycled (repeatable)")
     g.set_defaults(func=run_generate)
 
 
@@ -108,7 +122,12 @@ def run_generate(args: argparse.Namespace) -> int:
     from ..atomic import atomic_write_text
     from ..domains.family import problem_source
 
-    text, generate = problem_source(args.domain, args.generator, generator_params(args))
+    if args.example and args.generator_cmd:
+        raise TeriyakiError("generate: give --example or --generator-cmd, not both")
+    if args.example or args.generator_cmd:
+        text, generate = any_domain_source(args)
+    else:
+        text, generate = problem_source(args.domain, args.generator, generator_params(args))
     problems = generate(args.n, args.seed)
     out = Path(args.out)
     atomic_write_text(out / "domain.pddl", text)
@@ -117,6 +136,20 @@ def run_generate(args: argparse.Namespace) -> int:
         atomic_write_text(out / "problems" / f"problem_{i:0{width}d}.pddl", p)
     print(f"wrote {out / 'domain.pddl'} and {len(problems)} problems in {out / 'problems'}", file=sys.stderr)
     return 0
+
+
+def any_domain_source(args: argparse.Namespace) -> tuple[str, object]:
+    """The domain text and `(n, seed) -> texts` of --example (random walks) or --generator-cmd."""
+    from ..domains.command import CommandGenerator
+    from ..domains.walks import WalkGenerator, WalkSettings, parse_range
+    from ..pddl.syntax import read_text
+
+    text = read_text(args.domain)
+    if args.example:
+        settings = WalkSettings(parse_range(args.init_steps, "--init-steps"),
+                                parse_range(args.goal_steps, "--goal-steps"), args.goal_size)
+        return text, WalkGenerator(args.domain, args.example, settings).generate
+    return text, CommandGenerator(args.domain, args.generator_cmd, args.size or ["1"]).generate
 
 
 COMMANDS = (add_validate, add_solve, add_generate)

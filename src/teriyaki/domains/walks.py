@@ -1,0 +1,151 @@
+"""A problem generator for any domain, from one example task: random walks in the task's own state space.
+
+Why: the paper's pipeline, Plansformer and the field's pddl-generators all need a generator written per domain;
+a user of a new domain has a domain file and one example. Every state a walk reaches from the example's initial
+state is a state the domain's actions can produce, so
+
+- a new task's initial state is a state reached by a walk of `init_steps` from the example's initial state;
+- its goal is a set of atoms true together in a state reached by a further walk of `goal_steps`, drawn from the
+  predicates the example's goal uses, as many as the example's goal has (at least one not already true),
+
+and every task generated is solvable by construction (the second walk is a plan) and reads like the user's tasks
+(same objects, static facts, action costs and metric). Walks prefer states not visited yet, so they go somewhere
+rather than back and forth; their lengths are drawn per task from the ranges given, which spreads difficulty.
+Tasks are distinct (a canonical hash of their initial state and goal), deterministic for `seed` and prefix-stable
+(task i depends only on the seed and on the tasks before it): the contract of `family.Generator`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import random
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..pddl import Task, TeriyakiError, load_domain, load_problem
+from ..pddl.grounding import conjuncts
+from ..pddl.lifted import Atom
+
+MAX_TRIES_PER_TASK = 50  # walks per wanted task before giving up (duplicates, goals already true)
+
+
+@dataclass(frozen=True)
+class WalkSettings:
+    """Walk lengths (inclusive ranges, in actions) and the goal's size (None: the example's)."""
+
+    init_steps: tuple[int, int] = (0, 30)
+    goal_steps: tuple[int, int] = (3, 40)
+    goal_size: int | None = None
+
+
+def parse_range(text: str, what: str) -> tuple[int, int]:
+    """`A:B` or `N` -> (A, B), non-negative, A <= B (one-line error otherwise)."""
+    lo, sep, hi = text.partition(":")
+    try:
+        pair = (int(lo), int(hi if sep else lo))
+    except ValueError:
+        raise TeriyakiError(f"{what} {text!r}: expected N or MIN:MAX (whole numbers of steps)") from None
+    if pair[0] < 0 or pair[0] > pair[1]:
+        raise TeriyakiError(f"{what} {text!r}: expected 0 <= MIN <= MAX")
+    return pair
+
+
+class WalkGenerator:
+    """`generate(n, seed)` -> n distinct problem texts from random walks over `example`'s task."""
+
+    def __init__(self, domain_file: str | Path, example_file: str | Path, settings: WalkSettings = WalkSettings()):
+        domain = load_domain(domain_file)
+        self.task = task = Task(domain, load_problem(example_file, domain))
+        self.example = str(example_file)
+        self.settings = settings
+        goal_atoms = [c for c in conjuncts(task.problem.goal) if isinstance(c, Atom)]
+        self.goal_predicates = sorted({a.pred for a in goal_atoms})
+        if not self.goal_predicates:
+            raise TeriyakiError(f"{example_file}: the goal has no positive atom to draw new goals from")
+        self.goal_size = settings.goal_size or len(goal_atoms)
+        if settings.goal_size is not None and settings.goal_size < 1:
+            raise TeriyakiError(f"--goal-size {settings.goal_size}: expected at least 1")
+        if not task.applicable_actions(task.init):
+            raise TeriyakiError(f"{example_file}: no action is applicable in the initial state, so a random walk "
+                                "cannot move: give an example task whose initial state is not stuck")
+        self.fluent = [i for i, a in enumerate(task.atoms) if a[0] not in task.derived_predicates]
+        self.by_goal_predicate = [i for i, a in enumerate(task.atoms) if a[0] in self.goal_predicates]
+        self._head = _problem_head(task)
+
+    def generate(self, n: int, seed: int) -> list[str]:
+        out: list[str] = []
+        seen: set[str] = set()
+        draw = 0
+        while len(out) < n:
+            for _ in range(MAX_TRIES_PER_TASK):
+                rng = random.Random(f"{seed}:{draw}")
+                draw += 1
+                made = self._one(rng, len(out) + 1)
+                if made is None:
+                    continue
+                key, text = made
+                if key not in seen:
+                    seen.add(key)
+                    out.append(text)
+                    break
+            else:
+                raise TeriyakiError(f"{self.example}: {MAX_TRIES_PER_TASK} walks in a row gave no new task after "
+                                    f"{len(out)} of {n}: the reachable states are too few (or the walks too short) "
+                                    "for that many distinct tasks; ask for fewer or widen --goal-steps")
+        return out
+
+    def _one(self, rng: random.Random, number: int) -> tuple[str, str] | None:
+        """(canonical key, problem text) of one walk pair, or None where the goal would already hold."""
+        s = self.settings
+        start = _walk(self.task, self.task.init, rng.randint(*s.init_steps), rng)
+        end = _walk(self.task, start, rng.randint(*s.goal_steps), rng)
+        fresh = [i for i in self.by_goal_predicate if end >> i & 1 and not start >> i & 1]
+        if not fresh:
+            return None
+        kept = [i for i in self.by_goal_predicate if end >> i & 1 and start >> i & 1]
+        rng.shuffle(fresh)
+        rng.shuffle(kept)
+        goal = sorted((fresh + kept)[:self.goal_size])
+        init = [i for i in self.fluent if start >> i & 1]
+        key = hashlib.sha256(repr((init, goal)).encode()).hexdigest()
+        atoms = self.task.atoms
+        text = self._head.format(name=f"walk-{number}-{key[:8]}") + _init_and_goal(
+            self.task, [atoms[i] for i in init], [atoms[i] for i in goal])
+        return key, text
+
+
+def _walk(task: Task, state: int, steps: int, rng: random.Random) -> int:
+    """The state after up to `steps` random actions from `state`, preferring successors not visited on this walk
+    (stops early where no action applies)."""
+    visited = {state}
+    for _ in range(steps):
+        successors = [t for _, t in task.successors(state)]
+        if not successors:
+            break
+        new = [t for t in successors if t not in visited]
+        state = rng.choice(new or successors)
+        visited.add(state)
+    return state
+
+
+def _fact(atom: tuple[str, ...]) -> str:
+    return f"({' '.join(atom)})"
+
+
+def _problem_head(task: Task) -> str:
+    """`(define (problem {name}) (:domain ...) (:objects ...)` of the example, `{name}` left to fill."""
+    by_type: dict[str, list[str]] = {}
+    for obj, typ in task.problem.objects.items():
+        by_type.setdefault(typ, []).append(obj)
+    objects = "\n".join(f"    {' '.join(objs)} - {typ}" for typ, objs in by_type.items())
+    return "(define (problem {name})\n" + f"  (:domain {task.domain.name})\n  (:objects\n{objects})\n"
+
+
+def _init_and_goal(task: Task, fluents: list[tuple[str, ...]], goal: list[tuple[str, ...]]) -> str:
+    """`:init` (the example's static facts and function values, the walk's fluent facts), `:goal`, `:metric`."""
+    lines = [_fact(f) for f in sorted(task.static_facts)] + [_fact(f) for f in fluents]
+    lines += [f"(= {_fact(f)} {v:g})" for f, v in task.problem.functions.items()]
+    init = "\n".join("    " + x for x in lines)
+    goals = "\n".join("      " + _fact(g) for g in goal)
+    metric = "  (:metric minimize (total-cost))\n" if task.metric else ""
+    return f"  (:init\n{init})\n  (:goal (and\n{goals}))\n{metric})\n"
