@@ -17,6 +17,7 @@ FLOORS = [
     {"model"},
     {"execution", "remote"},
     {"eval", "ipc", "integrations", "serve"},
+    {"byo"},
     {"cli"},
 ]
 FLOOR = {pkg: i for i, floor in enumerate(FLOORS) for pkg in floor}

@@ -21,7 +21,7 @@ INFERENCE_COMMANDS = ("plan", "evaluate", "simulate", "report", "plan-task", "se
 # command line imports only its own area, so `teriyaki plan` never builds the training commands' help.
 AREAS = {"symbolic": ("validate", "solve", "generate"), "training": ("dataset", "train"),
          "planning": ("plan", "evaluate", "simulate", "report"), "ipc": ("learn", "plan-task"),
-         "serving": ("serve",)}
+         "serving": ("serve",), "byo": ("pipeline",)}
 
 
 def _inference_threads() -> None:

@@ -1,6 +1,6 @@
 """`teriyaki learn DK DOMAIN TASK...`: the IPC 2023 learning track's learner entry point.
 
-The training tasks are solved by the pipeline's planners (the teacher: the shorter valid plan of `ff`
+The training tasks are solved by the pipeline's planners (the teacher: the cheaper valid plan of `ff`
 -- lazy greedy search with the FF heuristic -- and, when installed, Fast Downward lama-first, each under
 a time limit, with redundant actions removed), the relational model is
 trained on their (state, action) pairs, and the domain knowledge DK (one safetensors file holding
@@ -38,7 +38,7 @@ from .config import LearnConfig
 
 
 def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, list[tuple[str, tuple]] | None, str]:
-    """The shortest valid plan our teachers find for one task (run in a worker process)."""
+    """The cheapest valid plan our teachers find for one task (run in a worker process)."""
     domain = load_domain(domain_file)
     task = Task(domain, load_problem(task_file, domain))
     best, used = None, ""
@@ -51,9 +51,14 @@ def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, 
         if plan is not None:
             plan = eliminate_redundant(task, plan, time_limit=teacher_time)
         if plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid:
-            if best is None or len(plan) < len(best):
+            if best is None or _cost(task, plan) < _cost(task, best):
                 best, used = plan, name
     return task_file, None if best is None else [(a.name, a.args) for a in best], used
+
+
+def _cost(task: Task, plan: list) -> tuple[float, int]:
+    """What the teacher's plans are compared by: cost where the task has a metric (then length), else length."""
+    return (sum(a.cost for a in plan) if task.metric else len(plan), len(plan))
 
 
 def learn(cfg: LearnConfig, progress: bool = True) -> dict:

@@ -11,11 +11,17 @@ of an atom is the set of atoms that every relaxed path from the initial state to
 to the fixpoint; the landmarks of the task are the union of its goal atoms' labels. Sets are Python ints (bit
 sets over atoms), so a union or an intersection is one C-level operation.
 
-The heuristic (Richter & Westphal 2010, without orderings): a landmark is accepted once it is true in a state on
+The heuristic (Richter & Westphal 2010, necessary orders only): a landmark is accepted once it is true in a state on
 the path; h = landmarks not accepted + accepted ones false now that are needed again: goal atoms, and landmarks
 necessarily ordered before one still to reach (A is a precondition of every achiever of B). Its preferred
-operators (FD's lmcount, which lama-first asks for beside FF's): the applicable actions with an effect, whose
-condition holds now, that adds a landmark still to reach or needed again.
+operators: the applicable actions with an effect, whose condition holds now, that adds a fact landmark still to
+reach or needed again (lama-first turns lmcount's off; measured here, they solve parking-sat14 p_30_1: no plan in
+60 s -> 4 s; the disjunctive landmarks' achievers are left out: as preferred operators they send childsnack's
+trays round the tables, no plan in 60 s, without them 2.3 s).
+
+Disjunctive landmarks (RHW's, from the achievers' shared precondition predicates) add what the label propagation
+cannot see where objects are interchangeable: childsnack's "some tray at table 1" (lmcount 10 -> 13 in the initial
+state, as FD's lm_rhw).
 """
 
 from __future__ import annotations
@@ -28,40 +34,56 @@ from .relaxation import relaxed_task
 
 
 class LandmarkCount:
-    """`accepted(parent_accepted, state)` and `h(accepted, state)` for one task; `landmarks` is the bit set over
-    the relaxation's facts (`relaxation.py`: "not p" facts included, so a negative goal is a landmark too)."""
+    """`accepted(parent_accepted, state)` and `h(accepted, state)` for one task. Fact landmarks are a bit set over
+    the relaxation's facts (`relaxation.py`: "not p" facts included, so a negative goal is a landmark too);
+    disjunctive ones (one of a few facts must become true: some tray at table 1, childsnack) take the bits from
+    `size` on in the accepted sets."""
 
     def __init__(self, task: Task, seconds: float = 5.0) -> None:
         self.relaxed = rt = relaxed_task(task)
+        init = rt.extend(task.init)
         self.goal = sum(1 << g for g in set(rt.goal))
-        self.landmarks = _zhu_givan(rt.extend(task.init), rt.pre_lists, rt.adds, self.goal,
-                                    time.perf_counter() + seconds)
-        # action id -> (facts an effect needs, landmarks it adds), for the effects that add a landmark at all
+        self.landmarks = _zhu_givan(init, rt.pre_lists, rt.adds, self.goal, time.perf_counter() + seconds)
+        self.offset = rt.size
+        self.disjunctive, disjunctive_before = _disjunctive(task, rt, self.landmarks, init)
+        self.all = self.landmarks | ((1 << len(self.disjunctive)) - 1) << self.offset
+        # Necessary orders (A before B where A is a precondition of every achiever of B): A, accepted but false
+        # now, is needed again while some B it comes before is still to reach (parking: a curb cleared before a
+        # car can come to it). landmark -> the fact landmarks it must come before.
+        self.before = _necessary_orders(self.landmarks, init, rt.pre_lists, rt.adds)
+        self.before.update({self.offset + k: b for k, b in enumerate(disjunctive_before)})
+        wanted = self.landmarks
+        for m in self.disjunctive:
+            wanted |= m
+        # action id -> (facts an effect needs, landmark facts it adds), for the effects that add one at all
         self.achievers: dict[int, list[tuple[int, int]]] = {}
         for pre, adds, owner in zip(rt.pre_lists, rt.adds, rt.owner):
-            added = self.landmarks & sum(1 << p for p in set(adds))
+            added = wanted & sum(1 << p for p in set(adds))
             if added and owner >= 0:
                 self.achievers.setdefault(owner, []).append((sum(1 << q for q in pre), added))
 
-        # Necessary orders (A before B where A is a precondition of every achiever of B): A, accepted but false
-        # now, is needed again while some B it comes before is still to reach (parking: a curb cleared before a
-        # car can come to it). landmark -> the landmarks it must come before.
-        self.before = _necessary_orders(self.landmarks, rt.extend(task.init), rt.pre_lists, rt.adds)
-
     def accepted(self, parent: int | None, state: int) -> int:
         """The landmarks accepted in `state` reached from a state with `parent` accepted (None: the start)."""
-        return (parent or 0) | (self.landmarks & self.relaxed.extend(state))
+        facts = self.relaxed.extend(state)
+        out = (parent or 0) | (self.landmarks & facts)
+        for k, m in enumerate(self.disjunctive):
+            if m & facts:
+                out |= 1 << (self.offset + k)
+        return out
 
     def h(self, accepted: int, state: int) -> int:
-        """Landmarks still to reach plus goal facts reached before but false now."""
+        """Landmarks still to reach plus accepted ones needed again."""
         return self._future(accepted, self.relaxed.extend(state)).bit_count()
 
     def _future(self, accepted: int, facts: int) -> int:
         """Landmarks still to reach, and accepted ones false now that the goal or a landmark still to reach
         needs (needed again)."""
-        missing = self.landmarks & ~accepted
+        missing = self.all & ~accepted
         again = self.goal & accepted & ~facts
         lost = accepted & ~facts & ~again & self.landmarks
+        for k, m in enumerate(self.disjunctive):
+            if not m & facts:
+                lost |= accepted & (1 << (self.offset + k))
         while lost:
             low = lost & -lost
             if self.before.get(low.bit_length() - 1, 0) & missing:
@@ -71,17 +93,50 @@ class LandmarkCount:
 
     def preferred(self, accepted: int, state: int, action_ids: list[int]) -> set[int]:
         """The ids among `action_ids` (applicable in `state`) with an effect that fires now and adds a landmark
-        not yet accepted or needed again."""
+        fact (or a fact of a disjunctive landmark) not yet accepted or needed again."""
         facts = self.relaxed.extend(state)
         future = self._future(accepted, facts)
+        wanted = future & ((1 << self.offset) - 1)
         out = set()
         achievers = self.achievers
         for i in action_ids:
             for pre, added in achievers.get(i, ()):
-                if added & future and pre & facts == pre:
+                if added & wanted and pre & facts == pre:
                     out.add(i)
                     break
         return out
+
+
+MAX_DISJUNCTIVE = 4  # facts in a disjunctive landmark at most (FD's lm_rhw: fewer than 5)
+
+
+def _disjunctive(task: Task, rt: object, landmarks: int, init: int) -> tuple[list[int], list[int]]:
+    """Disjunctive landmarks from the fact landmarks' achievers (Richter, Helmert & Westphal 2008): where every
+    achiever of a landmark B needs some fact of predicate P, one of those facts must be reached first. Returns
+    the disjunctions (fact bit sets of 2..MAX_DISJUNCTIVE facts, none true initially, none holding a fact
+    landmark) and, for each, the fact landmarks it comes before."""
+    n = rt.n
+    pred = [a[0] for a in task.atoms] + ["not " + a[0] for a in task.atoms]
+    achievers: dict[int, list[list[int]]] = {}
+    for pre, adds in zip(rt.pre_lists, rt.adds):
+        for b in adds:
+            if landmarks >> b & 1 and not init >> b & 1:
+                achievers.setdefault(b, []).append(pre)
+    found: dict[int, int] = {}  # disjunction -> the landmarks it comes before
+    for b, pres in achievers.items():
+        by_pred = [{} for _ in pres]
+        for groups, pre in zip(by_pred, pres):
+            for q in pre:
+                groups.setdefault(pred[q if q < n else q], 0)
+                groups[pred[q if q < n else q]] |= 1 << q
+        common = set(by_pred[0]).intersection(*by_pred[1:])
+        for p in common:
+            m = 0
+            for groups in by_pred:
+                m |= groups[p]
+            if 2 <= m.bit_count() <= MAX_DISJUNCTIVE and not m & init and not m & landmarks:
+                found[m] = found.get(m, 0) | (1 << b)
+    return list(found), list(found.values())
 
 
 def _necessary_orders(landmarks: int, init: int, pre_lists: list[list[int]], adds: list[list[int]]) -> dict[int, int]:

@@ -17,7 +17,8 @@ more queue of all successors, lazily as FF's (by the parent's value), taking its
 but not the boost (FD's alternation over two heuristics' open lists); asked within `value_share` of the time.
 
 `landmarks` adds LAMA's second heuristic, the landmark count (`landmarks.py`), with two queues of its own (all
-successors, and those by FF's preferred actions, the latter boosted): lama-first's four queues. Accepted landmarks
+successors, and those by FF's preferred actions, the latter boosted): lama-first's four queues; `lm_preferred` adds the
+landmark count's own preferred actions to FF's (measured in landmarks.py). Accepted landmarks
 travel with the path (a bit set per closed state).
 """
 

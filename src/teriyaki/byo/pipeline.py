@@ -1,0 +1,200 @@
+"""`teriyaki pipeline DOMAIN EXAMPLE... --out DIR`: from a domain file and one example task (or a few) to a trained,
+evaluated model folder, with no code and no training tasks from the user.
+
+The steps, each resumable (a step whose output is on disk with the same settings is skipped, so a run stopped by a
+signal or the machine goes on where it stopped):
+
+1. generate: distinct tasks by random walks from the examples (`domains.walks`; `--generator-cmd`: the field's own
+   generator), split into training and held-out tasks (no overlap: all are distinct);
+2. learn: the teachers (our `ff`, and Fast Downward's lama-first where installed) solve the training tasks, every
+   plan is validated, and the relational model (the family for any domain and any number of objects) is trained
+   on them (`ipc.learn`, within the time budget left);
+3. evaluate: `plan-task` (policy, then search, best valid plan within the limit) on every held-out task and on the
+   user's examples: solved, cost, whether the policy alone found the plan, time to the first action;
+
+and the folder is a model folder that `plan --model DIR/model`, `serve --model DIR/model` and `plan-task DIR/learn.dk`
+take as they are. The exact command and settings are in DIR/pipeline.json, the figures in DIR/summary.json.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from ..atomic import atomic_write_json, atomic_write_text
+from ..domains.command import CommandGenerator
+from ..domains.walks import WalkGenerator, WalkSettings
+from ..ipc.config import LearnConfig
+from ..pddl import TeriyakiError, load_domain, load_problem
+
+MODEL, DK = "model", "learn.dk"
+
+
+@dataclass
+class PipelineConfig:
+    """Everything the pipeline does; the CLI passes what the user gave, the rest are these defaults."""
+
+    domain: Path
+    examples: list[Path]
+    out: Path
+    tasks: int = 200  # generated training tasks
+    held_out: int = 20  # generated tasks kept out of training, to evaluate on
+    seed: int = 0
+    init_steps: tuple[int, int] = (0, 30)
+    goal_steps: tuple[int, int] = (3, 40)
+    goal_size: int | None = None
+    generator_cmd: str | None = None  # instead of walks: a command printing one problem ({seed}, {size})
+    sizes: list[str] = field(default_factory=lambda: ["1"])
+    time_budget: float = 900.0  # seconds for generation, teachers and training together (the issue's 15 minutes)
+    teacher_time: float = 10.0  # seconds per training task and teacher
+    eval_time: float = 10.0  # seconds per evaluated task (plan-task's limit)
+    epochs: int = 40
+    hidden: int = 64
+    iterations: int = 6
+    workers: int = 1
+    threads: int | None = None
+
+    def generation_key(self) -> dict:
+        keys = ("domain", "examples", "tasks", "held_out", "seed", "init_steps", "goal_steps", "goal_size",
+                "generator_cmd", "sizes")
+        return {k: _plain(getattr(self, k)) for k in keys}
+
+
+def run_pipeline(cfg: PipelineConfig, command: list[str] | None = None, progress: bool = True) -> dict:
+    """The three steps into `cfg.out`; returns the summary written to summary.json."""
+    t0 = time.perf_counter()
+    out = cfg.out
+    load_domain(cfg.domain)  # bad input fails here, before anything is written
+    for e in cfg.examples:
+        load_problem(e, load_domain(cfg.domain))
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(out / "pipeline.json", {"command": command or sys.argv, "config": _plain(asdict(cfg))})
+    shutil.copyfile(cfg.domain, out / "domain.pddl")
+    train, test = _generate(cfg, progress)
+    gen_seconds = time.perf_counter() - t0
+    learned = _learn(cfg, train, cfg.time_budget - gen_seconds, progress)
+    rows = _evaluate(cfg, test, progress)
+    summary = {**_summarise(rows), "generated": len(train) + len(test), "train_tasks": len(train),
+               "generate_seconds": round(gen_seconds, 1), "learn": learned,
+               "learning_seconds": round(gen_seconds + learned.get("seconds", 0.0), 1),
+               "model": str(out / MODEL), "commands": _commands(cfg)}
+    atomic_write_json(out / "summary.json", summary)
+    return summary
+
+
+# ---------------------------------------------------------------- 1. generate
+def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Path]]:
+    manifest = cfg.out / "tasks" / "manifest.json"
+    key = cfg.generation_key()
+    if manifest.exists() and json.loads(manifest.read_text()).get("settings") == key:
+        m = json.loads(manifest.read_text())
+        return [cfg.out / p for p in m["train"]], [cfg.out / p for p in m["test"]]
+    n = cfg.tasks + cfg.held_out
+    texts: list[str] = []
+    if cfg.generator_cmd:
+        texts = CommandGenerator(cfg.domain, cfg.generator_cmd, cfg.sizes).generate(n, cfg.seed)
+    else:  # the examples take turns; each one's tasks are distinct, and across examples the objects differ
+        share = [n // len(cfg.examples) + (i < n % len(cfg.examples)) for i in range(len(cfg.examples))]
+        settings = WalkSettings(cfg.init_steps, cfg.goal_steps, cfg.goal_size)
+        for example, k in zip(cfg.examples, share):
+            texts += WalkGenerator(cfg.domain, example, settings).generate(k, cfg.seed)
+        texts = list(dict.fromkeys(texts))  # two examples alike may give one task twice
+    width = len(str(n))
+    every = max(1, len(texts) // cfg.held_out) if cfg.held_out else 0  # held-out tasks spread over the walks
+    held = set(range(every - 1, len(texts), every)[:cfg.held_out]) if every else set()
+    train, test = [], []
+    for i, text in enumerate(tqdm(texts, desc="generate", disable=not progress, file=sys.stderr)):
+        split = test if i in held else train
+        rel = Path("tasks") / ("test" if i in held else "train") / f"task_{i + 1:0{width}d}.pddl"
+        atomic_write_text(cfg.out / rel, text)
+        split.append(str(rel))
+    atomic_write_json(manifest, {"settings": key, "train": train, "test": test})
+    return [cfg.out / p for p in train], [cfg.out / p for p in test]
+
+
+# ---------------------------------------------------------------- 2. learn
+def _learn(cfg: PipelineConfig, train: list[Path], budget: float, progress: bool) -> dict:
+    record = cfg.out / "learn.json"
+    settings = {"generation": cfg.generation_key(), **{k: getattr(cfg, k) for k in (
+        "teacher_time", "epochs", "hidden", "iterations", "time_budget")}}
+    if record.exists() and (cfg.out / MODEL / "config.json").exists():
+        done = json.loads(record.read_text())
+        if done.get("settings") == settings:
+            return done["summary"]
+    if budget <= 0:
+        raise TeriyakiError(f"--time-budget {cfg.time_budget:g}: spent on generating tasks before learning began")
+    from ..ipc.learn import learn  # noqa: PLC0415 (torch: only when there is something to train)
+    from ..model.relational.checkpoint import load_relational, save_relational  # noqa: PLC0415
+
+    summary = learn(LearnConfig(dk=cfg.out / DK, domain=cfg.domain, tasks=train, teacher_time=cfg.teacher_time,
+                                time_budget=budget, epochs=cfg.epochs, hidden=cfg.hidden,
+                                iterations=cfg.iterations, workers=cfg.workers, seed=cfg.seed,
+                                threads=cfg.threads), progress=progress)
+    net, meta = load_relational(cfg.out / DK)
+    save_relational(cfg.out / MODEL, net, {k: v for k, v in meta.items() if k not in ("arch", "relational", "vocab")}
+                    | {"pipeline": str(cfg.out / "pipeline.json")})
+    atomic_write_json(record, {"settings": settings, "summary": summary})
+    return summary
+
+
+# ---------------------------------------------------------------- 3. evaluate
+def _evaluate(cfg: PipelineConfig, test: list[Path], progress: bool) -> list[dict]:
+    from ..ipc.plan_task import plan_task  # noqa: PLC0415
+
+    rows_file = cfg.out / "eval.jsonl"
+    rows = {}
+    if rows_file.exists() and (cfg.out / "learn.json").stat().st_mtime <= rows_file.stat().st_mtime:
+        for line in rows_file.read_text().splitlines():
+            row = json.loads(line)
+            rows[row["task"]] = row
+    else:
+        rows_file.unlink(missing_ok=True)  # rows of an older model
+    todo = [("held-out", p) for p in test] + [("example", p) for p in cfg.examples]
+    for kind, path in tqdm(todo, desc="evaluate", disable=not progress, file=sys.stderr):
+        if str(path) in rows:
+            continue
+        plans = cfg.out / "eval" / kind / path.stem
+        plans.parent.mkdir(parents=True, exist_ok=True)
+        r = plan_task(cfg.out / DK, cfg.domain, path, plans, time_limit=cfg.eval_time)
+        row = {"task": str(path), "kind": kind, "solved": r.solved, "cost": r.cost, "steps": r.steps,
+               "policy_alone": r.greedy, "seconds": round(r.seconds, 3), "first_action_s": r.first_action_s,
+               "stop_reason": r.stop_reason}
+        rows[row["task"]] = row
+        with rows_file.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+    return list(rows.values())
+
+
+def _summarise(rows: list[dict]) -> dict:
+    out = {}
+    for kind in ("held-out", "example"):
+        mine = [r for r in rows if r["kind"] == kind]
+        solved = [r for r in mine if r["solved"]]
+        out[kind] = {"tasks": len(mine), "solved": len(solved),
+                     "policy_alone": sum(r["policy_alone"] for r in solved),
+                     "mean_cost": round(sum(r["cost"] for r in solved) / len(solved), 2) if solved else None}
+    return out
+
+
+def _commands(cfg: PipelineConfig) -> dict:
+    d, m, e = cfg.out / "domain.pddl", cfg.out / MODEL, cfg.examples[0]
+    return {"plan": f"teriyaki plan {d} {e} --model {m}",
+            "plan_task": f"teriyaki plan-task {cfg.out / DK} {d} {e} plan --time-limit 60",
+            "serve": f"teriyaki serve --model {Path(cfg.domain).stem}={m}"}
+
+
+def _plain(value: object) -> object:
+    """Paths as strings, tuples as lists: what JSON keeps, so a settings record compares equal after a reload."""
+    if isinstance(value, Path):
+        return str(value)
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return value
