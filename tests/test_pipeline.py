@@ -51,7 +51,7 @@ def test_pipeline_writes_a_model_folder_with_its_figures_and_commands(pipeline_r
     recorded = json.loads((out / "pipeline.json").read_text())
     assert recorded["command"][:2] == ["teriyaki", "pipeline"] and recorded["config"]["tasks"] == 24
     assert (out / "model" / "config.json").exists() and (out / "learn.dk").exists()
-    assert set(summary["commands"]) == {"plan", "plan_task", "serve"}
+    assert set(summary["commands"]) == {"plan", "plan_task", "serve", "simulate"}
 
 
 def test_plan_streams_from_the_model_folder_and_the_plan_is_valid(pipeline_run) -> None:
@@ -77,6 +77,18 @@ def test_the_server_loads_the_model_folder(pipeline_run) -> None:
     stream = planner.plan(Task(domain, load_problem_text(HAULING_EXAMPLE, domain)))
     list(stream)
     assert stream.summary.reached_goal
+
+
+def test_spem_on_the_model_folder_never_executes_an_inapplicable_action(pipeline_run) -> None:
+    tmp, _, _, _ = pipeline_run
+    out = tmp / "out"
+    r = cli("simulate", "--domain", str(out / "domain.pddl"), "--problems", str(out / "tasks" / "test"), "--model",
+            str(out / "model"), "--episodes", "40", "--disturbance-rate", "0.3", "--goal-change-rate", "0.05",
+            "--quiet")
+    assert r.returncode == 0, r.stderr[-2000:]
+    s = json.loads(r.stdout.strip().splitlines()[-1])
+    assert s["episodes"] == 40 and s["inapplicable_dispatched"] == 0 and s["success_pct"] == 100.0
+    assert s["disturbances"] > 0 and s["replans_mean"] > 0  # the world was disturbed and SPEM replanned
 
 
 def test_a_second_run_resumes_instead_of_redoing(pipeline_run) -> None:

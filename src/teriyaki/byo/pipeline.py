@@ -12,8 +12,9 @@ signal or the machine goes on where it stopped):
 3. evaluate: `plan-task` (policy, then search, best valid plan within the limit) on every held-out task and on the
    user's examples: solved, cost, whether the policy alone found the plan, time to the first action;
 
-and the folder is a model folder that `plan --model DIR/model`, `serve --model DIR/model` and `plan-task DIR/learn.dk`
-take as they are. The exact command and settings are in DIR/pipeline.json, the figures in DIR/summary.json.
+and the folder is a model folder that `plan --model DIR/model`, `serve --model NAME=DIR/model`, `simulate --problems
+DIR/tasks/test --model DIR/model` (SPEM on the domain's own disturbances) and `plan-task DIR/learn.dk` take as they
+are. The exact command and settings are in DIR/pipeline.json, the figures in DIR/summary.json.
 """
 
 from __future__ import annotations
@@ -186,7 +187,9 @@ def _commands(cfg: PipelineConfig) -> dict:
     d, m, e = cfg.out / "domain.pddl", cfg.out / MODEL, cfg.examples[0]
     return {"plan": f"teriyaki plan {d} {e} --model {m}",
             "plan_task": f"teriyaki plan-task {cfg.out / DK} {d} {e} plan --time-limit 60",
-            "serve": f"teriyaki serve --model {Path(cfg.domain).stem}={m}"}
+            "serve": f"teriyaki serve --model {Path(cfg.domain).stem}={m}",
+            "simulate": f"teriyaki simulate --domain {d} --problems {cfg.out / 'tasks' / 'test'} --model {m} "
+                        "--episodes 200 --disturbance-rate 0.2"}
 
 
 def _plain(value: object) -> object:

@@ -139,7 +139,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
 def add_simulate(sub: argparse._SubParsersAction) -> None:
     sm = sub.add_parser("simulate", help="SPEM vs sense-plan-act on a simulated, disturbed world (articulated "
                         "object for joint_bar)")
-    sm.add_argument("--domain", required=True, help=FAMILY_HELP + " with --generator")
+    sm.add_argument("--domain", required=True, help=FAMILY_HELP + " with --generator or --problems")
+    sm.add_argument("--problems", metavar="DIR", help="episodes from this folder's problems, taken in turn (any "
+                    "domain: e.g. a pipeline's OUT/tasks/test) instead of a generator")
     sm.add_argument("--episodes", type=int, default=100)
     sm.add_argument("--planner", nargs="+", choices=["model", *SYMBOLIC_PLANNERS], default=["model"],
                     help="one or more planners, each run on the same episodes")
@@ -171,7 +173,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         label = f"{planner_name} ({mode}{', cold' if args.cold_cache and planner_name != 'model' else ''})"
         episodes = simulate(args.domain, args.episodes, planner, mode, args.disturbance_rate, args.goal_change_rate,
                             args.seed, Durations(default=args.action_seconds), progress=not args.quiet,
-                            cold=args.cold_cache, generator=args.generator, params=generator_params(args))
+                            cold=args.cold_cache, generator=args.generator, params=generator_params(args),
+                            problem_texts=_problem_texts(args.problems))
         runs[label] = episodes
         summaries.append(summarize(episodes, label))
     for s in summaries:
@@ -181,6 +184,15 @@ def run_simulate(args: argparse.Namespace) -> int:
         write_report(args.json, summaries, runs, plot)
         print(f"wrote {args.json} and {plot}", file=sys.stderr)
     return 0 if all(s["inapplicable_dispatched"] == 0 for s in summaries) else 1
+
+
+def _problem_texts(folder: str | None) -> list[str] | None:
+    if folder is None:
+        return None
+    files = sorted(Path(folder).glob("*.pddl"))
+    if not files:
+        raise TeriyakiError(f"--problems {folder}: no .pddl files there")
+    return [f.read_text() for f in files]
 
 
 def add_report(sub: argparse._SubParsersAction) -> None:

@@ -24,15 +24,20 @@ from .spem import Episode, run_episode
 def simulate(domain_spec: str, episodes: int, planner, mode: str, disturbance_rate: float = 0.0,
              goal_change_rate: float = 0.0, seed: int = 0, durations: Durations | None = None,
              progress: bool = True, cold: bool = False, generator: str | None = None,
-             params: dict | None = None) -> list[Episode]:
-    """`episodes` problems from the domain's generator (built-in family or plug-in), each run on a
-    simulated world; the joint_bar family gets the articulated-object simulator."""
+             params: dict | None = None, problem_texts: list[str] | None = None) -> list[Episode]:
+    """`episodes` problems from the domain's generator (built-in family or plug-in), or from `problem_texts`
+    (taken in turn: a pipeline's held-out tasks, any domain), each run on a simulated world; the joint_bar family
+    gets the articulated-object simulator."""
     params = params or {}
-    text, generate = problem_source(domain_spec, generator, params)
-    domain = resolve_domain(domain_spec) if not params else load_domain_text(text, str(domain_spec))
+    if problem_texts:
+        domain = resolve_domain(domain_spec)
+        problems = [problem_texts[i % len(problem_texts)] for i in range(episodes)]
+    else:
+        text, generate = problem_source(domain_spec, generator, params)
+        domain = resolve_domain(domain_spec) if not params else load_domain_text(text, str(domain_spec))
+        problems = generate(episodes, seed)
     out = []
     label = planner if isinstance(planner, str) else "model"
-    problems = generate(episodes, seed)
     for i, problem in enumerate(tqdm(problems, desc=f"simulate {label} {mode}", disable=not progress,
                                      file=sys.stderr)):
         task = Task(domain, load_problem_text(problem, domain, f"<episode {i}>"))
