@@ -1,0 +1,182 @@
+"""Bring your own domain, measured: for suite domains that are not IPC 2023 learning-track domains, `teriyaki
+pipeline` learns from the domain file and its smallest task alone (tasks by random walks, teachers, training; within
+15 minutes), then `plan-task` plans every task of the domain at 60 s next to lama-first at 60 s; VAL checks every
+plan. Resumable; rows name their commit.
+
+    python benchmarks/byo_suite.py learn [--domains a,b]     # reports/byo_suite/learn.jsonl, models in /tmp/byo
+    python benchmarks/byo_suite.py plan  [--domains a,b]     # reports/byo_suite/plan.jsonl
+    python benchmarks/byo_suite.py table                     # the generated part of docs/byo_domain.md
+
+The models are not committed (each domain's is rebuilt from the domain and its example by the learn step, whose
+exact command is in its row).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from ipc2023 import head_commit, load_results  # noqa: E402
+from pddl_suite import domain_file, run_child, suite_dir, tasks, val_verdict  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "reports" / "byo_suite"
+MODELS = Path(os.environ.get("TERIYAKI_BYO_MODELS", "/tmp/byo"))
+DOC = ROOT / "docs" / "byo_domain.md"
+DOMAINS = ["logistics00", "depot", "driverlog", "zenotravel", "gripper", "elevators-sat11-strips",
+           "scanalyzer-sat11-strips", "woodworking-sat11-strips", "barman-sat11-strips", "parking-sat11-strips"]
+LEARN_BUDGET = 900.0  # seconds: the issue's 15 minutes per domain on this CPU
+TERIYAKI = [sys.executable, "-m", "teriyaki.cli"]
+
+
+def smallest_task(domain: str) -> tuple[Path, Path]:
+    """(domain file, the domain's smallest task by file size)."""
+    folder = suite_dir() / domain
+    problems = [p for p in folder.glob("*.pddl") if "domain" not in p.name]
+    problem = min(problems, key=lambda p: (p.stat().st_size, p.name))
+    return domain_file(folder, problem), problem
+
+
+def learn(domain: str) -> dict:
+    dom, example = smallest_task(domain)
+    out = MODELS / domain
+    cmd = [*TERIYAKI, "pipeline", str(dom), str(example), "--out", str(out), "--time-budget", str(LEARN_BUDGET),
+           "--workers", "1", "--quiet"]
+    code, text, seconds = run_child(cmd, LEARN_BUDGET + 900)
+    row = {"domain": domain, "example": example.name, "exit": code, "seconds": round(seconds, 1),
+           "command": " ".join(["teriyaki", *cmd[3:]])}
+    if code == 0:
+        summary = json.loads(text.strip().splitlines()[-1])
+        row.update({k: summary[k] for k in ("generated", "train_tasks", "learning_seconds", "held-out", "example")})
+        row["teachers"] = summary["learn"].get("teachers")
+        row["samples"] = summary["learn"].get("samples")
+    else:
+        row["error"] = (text.strip().splitlines() or [f"exit {code}"])[-1][-300:]
+    return row
+
+
+def plan(domain: str, problem: Path, limit: float) -> list[dict]:
+    dom = domain_file(problem.parent, problem)
+    dk = MODELS / domain / "learn.dk"
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        from teriyaki.planners.external import fast_downward_driver  # noqa: PLC0415
+
+        commands = {
+            "teriyaki": [*TERIYAKI, "plan-task", str(dk), str(dom), str(problem), str(work / "ours"),
+                         "--time-limit", str(limit)],
+            "lama": [sys.executable, str(fast_downward_driver()), "--alias", "lama-first", "--plan-file",
+                     str(work / "lama.plan"), str(dom), str(problem)],
+        }
+        for planner, cmd in commands.items():
+            code, text, seconds = run_child(cmd, limit)
+            row: dict = {"task": f"{domain}/{problem.stem}", "planner": planner, "seconds": round(seconds, 3),
+                         "solved": False}
+            if planner == "teriyaki" and code is not None:
+                last = text.strip().splitlines()[-1] if text.strip() else "{}"
+                try:
+                    info = json.loads(last)
+                    row.update(first_plan_s=info.get("first_plan_s"), policy_alone=info.get("greedy"),
+                               first_action_s=info.get("first_action_s"))
+                except json.JSONDecodeError:
+                    pass
+            plans = sorted(work.glob("ours.*")) if planner == "teriyaki" else [work / "lama.plan"]
+            plans = [p for p in plans if p.exists() and p.read_text().strip()]
+            if plans:
+                best = plans[-1]  # plan-task writes PLAN.2 only when it is cheaper
+                row["solved"] = True
+                row["steps"] = sum(1 for line in best.read_text().splitlines() if "(" in line and ";" not in line)
+                row["val"], row["val_cost"] = val_verdict(dom, problem, best)
+            else:
+                row["error"] = f"timeout ({limit:g} s)" if code is None else \
+                    (text.strip().splitlines() or [f"exit {code}"])[-1][-200:]
+            rows.append(row)
+    return rows
+
+
+def _append(path: Path, rows: list[dict]) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    commit = head_commit()
+    with open(path, "a") as f:
+        for r in rows:
+            f.write(json.dumps({**r, "commit": commit}) + "\n")
+
+
+def table() -> str:
+    """The per-domain table: coverage, cost and time to the first plan, ours (plan-task on the pipeline's model)
+    vs lama-first, both at 60 s; VAL's verdict on every plan."""
+    learned = {r["domain"]: r for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)}
+    rows = load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
+    lines = ["| domain | example | learn (s) | tasks | ours solved | lama solved | ours policy alone | "
+             "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for d in DOMAINS:
+        mine = [r for r in rows if r["task"].split("/")[0] == d]
+        if d not in learned and not mine:
+            continue
+        by = {(r["task"], r["planner"]): r for r in mine}
+        names = sorted({r["task"] for r in mine})
+        ours = [by.get((t, "teriyaki"), {}) for t in names]
+        lama = [by.get((t, "lama"), {}) for t in names]
+        both = [(o, la) for o, la in zip(ours, lama) if o.get("solved") and la.get("solved")]
+        cheaper = sum(o.get("val_cost") is not None and la.get("val_cost") is not None
+                      and o["val_cost"] <= la["val_cost"] for o, la in both)
+        first_o = [o.get("first_plan_s") or o["seconds"] for o in ours if o.get("solved")]
+        first_l = [la["seconds"] for la in lama if la.get("solved")]
+        rejected = sum(r.get("val") is False for r in mine)
+        lr = learned.get(d, {})
+        lines.append(f"| {d} | {lr.get('example', '')} | {lr.get('learning_seconds', lr.get('error', ''))} | "
+                     f"{len(names)} | {sum(o.get('solved', False) for o in ours)} | "
+                     f"{sum(la.get('solved', False) for la in lama)} | "
+                     f"{sum(bool(o.get('policy_alone')) for o in ours if o.get('solved'))} | {cheaper}/{len(both)} | "
+                     f"{_median(first_o)} / {_median(first_l)} | {rejected} |")
+    return "\n".join(lines) + "\n"
+
+
+def _median(xs: list[float]) -> str:
+    return f"{statistics.median(xs):.2f}" if xs else "-"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("kind", choices=["learn", "plan", "table"])
+    ap.add_argument("--domains", default=",".join(DOMAINS))
+    ap.add_argument("--limit", type=float, default=60.0)
+    args = ap.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    if args.kind == "table":
+        from pddl_suite_table import replace_generated  # noqa: PLC0415
+
+        replace_generated(DOC, table(), "benchmarks/byo_suite.py table")
+        return
+    domains = args.domains.split(",")
+    if args.kind == "learn":
+        done = {r["domain"] for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)}
+        for d in domains:
+            if d not in done:
+                row = learn(d)
+                _append(OUT / "learn.jsonl", [row])
+                print(json.dumps(row), file=sys.stderr, flush=True)
+        return
+    done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)}
+    for d in domains:
+        if not (MODELS / d / "learn.dk").exists():
+            print(f"{d}: no model in {MODELS / d} (run the learn step first)", file=sys.stderr)
+            continue
+        for name, problem, _ in tasks(1, [d]):
+            if name not in done:
+                rows = plan(d, problem, args.limit)
+                _append(OUT / "plan.jsonl", rows)
+                print(name, " ".join(f"{r['planner']}={r['seconds'] if r['solved'] else 'no'}" for r in rows),
+                      file=sys.stderr, flush=True)
+
+
+if __name__ == "__main__":
+    main()
