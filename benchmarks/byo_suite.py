@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "reports" / "byo_suite"
 MODELS = Path(os.environ.get("TERIYAKI_BYO_MODELS", "/tmp/byo"))
 DOC = ROOT / "docs" / "byo_domain.md"
-DOMAINS = ["logistics00", "depot", "driverlog", "zenotravel", "gripper", "elevators-sat11-strips",
+DOMAINS = ["gripper", "zenotravel", "driverlog", "depot", "logistics00", "elevators-sat11-strips",
            "scanalyzer-sat11-strips", "woodworking-sat11-strips", "barman-sat11-strips", "parking-sat11-strips"]
 LEARN_BUDGET = 900.0  # seconds: the 15 minutes per domain on this CPU
 TERIYAKI = [sys.executable, "-m", "teriyaki.cli"]
