@@ -17,7 +17,7 @@ import pytest
 from teriyaki.pddl import PDDLError, Task, load_domain_text, load_problem_text
 from teriyaki.pddl.plan import parse_plan
 from teriyaki.pddl.validate import validate
-from teriyaki.planners import bfs
+from teriyaki.planners import PLANNERS, bfs
 from teriyaki.planners.lazy import lazy_ff
 
 try:
@@ -278,3 +278,42 @@ def test_ff_kernels_agree_on_costs_axioms_and_adl() -> None:
     # costs + 1: three roads (2 + 3 + 4) beat the teleport (11); unit costs: the teleport, one action
     assert CompiledFF(cost_task, "plusone").evaluate(cost_task.init)[0] == 9
     assert CompiledFF(cost_task, "one").evaluate(cost_task.init)[0] == 1
+
+
+HOPS = """(define (domain hops) (:requirements :strips)
+ (:predicates (link ?a ?b) (at ?a) (visited ?a))
+ (:action hop :parameters (?a ?b ?c) :precondition (and (link ?a ?b) (link ?b ?c) (at ?a))
+  :effect (and (not (at ?a)) (at ?c) (visited ?b))))"""
+
+
+def _hops_problem(sizes: tuple[int, ...]) -> str:
+    """Complete graphs (no self links) of the given sizes, disjoint; the agent starts in the first one."""
+    nodes, links, k = [], [], 0
+    for size in sizes:
+        part = [f"n{k + i}" for i in range(size)]
+        links += [f"(link {a} {b})" for a in part for b in part if a != b]
+        nodes += part
+        k += size
+    return (f"(define (problem h) (:domain hops) (:objects {' '.join(nodes)}) (:init (at n0) {' '.join(links)})"
+            " (:goal (and (visited n3) (at n7))))")
+
+
+def test_reachability_grounding_keeps_exactly_the_reachable_actions(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Past REACHABILITY_AFTER static bindings (here 25*24*24 + 20*19*19 = 21,620) a schema is grounded on the
+    relaxed-reachable atoms only: the hops inside the agent's own component, none in the other."""
+    from teriyaki.pddl import grounding
+
+    monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
+    text = _hops_problem((25, 20))
+    first = {f"n{i}" for i in range(25)}
+    pruned = Task(load_domain_text(HOPS), load_problem_text(text, load_domain_text(HOPS)))
+    assert len(pruned.actions) == 25 * 24 * 24
+    assert all(set(a.args) <= first for a in pruned.actions)
+    monkeypatch.setattr(grounding, "REACHABILITY_AFTER", 10**9)
+    d = load_domain_text(HOPS)
+    full = Task(d, load_problem_text(text, d))
+    assert len(full.actions) == 25 * 24 * 24 + 20 * 19 * 19
+    reachable = {(a.name, a.args) for a in full.actions if set(a.args) <= first}
+    assert {(a.name, a.args) for a in pruned.actions} == reachable
+    plan = PLANNERS["ff"](pruned, time_limit=30).plan
+    assert plan is not None and validate(pruned, plan).valid and validate(full, plan).valid
