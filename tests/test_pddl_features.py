@@ -317,3 +317,37 @@ def test_reachability_grounding_keeps_exactly_the_reachable_actions(monkeypatch:
     assert {(a.name, a.args) for a in pruned.actions} == reachable
     plan = PLANNERS["ff"](pruned, time_limit=30).plan
     assert plan is not None and validate(pruned, plan).valid and validate(full, plan).valid
+
+
+def test_large_task_rule_lists_derive_what_the_masks_derive(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Past SPARSE_AFTER atoms the rules keep atom lists (masks as large as the task cost psr-large 7 GB); both
+    forms derive the same atoms in every reachable state, a universally quantified body (kept as a formula)
+    included, and give ff the same relaxation."""
+    from teriyaki.pddl import axioms
+    from teriyaki.planners.relaxation import RelaxedTask
+
+    text = AXIOM_DOMAIN.replace(
+        "(cut-off ?x - node))", "(cut-off ?x - node) (sealed))").replace(
+        "(:action", "(:derived (sealed) (forall (?x ?y - node) (imply (edge ?x ?y) (or (open ?x ?y) (reach ?y)))))\n"
+                    " (:action")
+    problem = AXIOM_PROBLEM.replace("(edge n2 n4))", "(edge n2 n4) (edge n3 n4) (edge n1 n3))")
+    tasks = {}
+    for sparse_after in (10**9, 0):
+        monkeypatch.setattr(axioms, "SPARSE_AFTER", sparse_after)
+        d = load_domain_text(text)
+        tasks[sparse_after] = Task(d, load_problem_text(problem, d))
+    dense, sparse = tasks[10**9], tasks[0]
+    assert not dense.axioms.sparse and sparse.axioms.sparse
+    frontier, seen = [dense.init], {dense.init}
+    assert sparse.init == dense.init
+    while frontier:
+        s = frontier.pop()
+        assert sparse.axioms.derive(s) == dense.axioms.derive(s), dense.facts(s)
+        for t in dense.successor_states(s):
+            assert t in set(sparse.successor_states(s))
+            if t not in seen:
+                seen.add(t)
+                frontier.append(t)
+    assert len(seen) > 8 and any(("sealed",) in dense.facts(s) for s in seen)
+    a, b = RelaxedTask(dense), RelaxedTask(sparse)
+    assert (a.pre_lists, a.adds, a.owner) == (b.pre_lists, b.adds, b.owner)

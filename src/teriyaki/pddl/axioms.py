@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 from .actions import Condition
 from .errors import PDDLError
-from .grounding import GFALSE, Grounder, conjuncts
+from .grounding import GFALSE, GTRUE, Grounder, conjuncts, evaluate
 from .lifted import And, Atom, Axiom, DomainModel, Eq, Formula, Not, Or, Quantified
 
 
@@ -51,50 +51,94 @@ def _uses(f: Formula, negative: bool) -> list[tuple[str, bool]]:
     return []
 
 
+SPARSE_AFTER = 4096  # atoms beyond which rules keep atom lists, not bit masks (psr-large p35: 182,488 atoms)
+
+
 class AxiomEvaluator:
-    """The ground rules of a task's axioms, by stratum; `derive(state)` sets exactly the derived atoms that hold."""
+    """The ground rules of a task's axioms, by stratum; `derive(state)` sets exactly the derived atoms that hold.
+
+    A rule's condition is bit masks where the task has at most SPARSE_AFTER atoms (one AND per test), and lists of
+    atom ids beyond: a mask costs as many bytes as the task has atoms / 8, so 300,000 rules over 182,488 atoms
+    held ~7 GB as masks (psr-large p35), and a few MB as lists; the state is then read once into a set per
+    evaluation."""
 
     def __init__(self, domain: DomainModel, grounder: Grounder, atom_id: Callable[[tuple[str, ...]], int],
                  atoms: list[tuple[str, ...]]) -> None:
         levels = strata(domain)
-        self.derived_mask = 0
-        ordered: dict[int, list[tuple[int, Condition]]] = {}
+        ordered: dict[int, list[tuple[int, tuple]]] = {}
         derived = {a.pred for a in domain.axioms}
-        for i, atom in enumerate(atoms):  # derived atoms the actions mention (true only where a rule derives them)
-            if atom[0] in derived:
-                self.derived_mask |= 1 << i
+        # derived atoms the actions mention (true only where a rule derives them), and every rule's head
+        heads = {i for i, atom in enumerate(atoms) if atom[0] in derived}
         for axiom in domain.axioms:
             seen: set[tuple[int, tuple]] = set()
             for variables, body_formula in rule_bodies(axiom.parameters, axiom.body):
                 for b in grounder.bindings(variables, body_formula, {}):
                     body = grounder.ground(body_formula, b)
                     head = atom_id((axiom.pred, *(b[v] for v, _ in axiom.parameters)))
-                    self.derived_mask |= 1 << head
+                    heads.add(head)
                     if body != GFALSE and (head, body) not in seen:
                         seen.add((head, body))
-                        ordered.setdefault(levels[axiom.pred], []).append((head, Condition(body)))
-        self.strata = [_Stratum(ordered[k]) for k in sorted(ordered)]
+                        ordered.setdefault(levels[axiom.pred], []).append((head, body))
+        # the atom table grows while rules are grounded (heads no action mentions): count what the rules name
+        top = max([len(atoms), *(h + 1 for h in heads),
+                   *(a + 1 for rules in ordered.values() for _, body in rules for a in _formula_atoms(body))])
+        self.sparse = top > SPARSE_AFTER
+        self.nbytes = (top + 7) // 8
+        self.derived_mask = self._mask(sorted(heads))
+        self.strata = [_Stratum(ordered[k], self.sparse) for k in sorted(ordered)]
 
-    def rules(self) -> list[tuple[int, Condition]]:
-        """Every ground rule as (derived atom, condition), stratum by stratum (for the relaxed heuristics)."""
-        return [(h.bit_length() - 1, c) for st in self.strata for h, c in zip(st.heads, st.conds)]
+    def rules(self) -> list[tuple[int, list[int], list[int], tuple | None]]:
+        """Every ground rule as (derived atom, positive atoms, negated atoms, the rest of its condition or None),
+        stratum by stratum (for the relaxed heuristics)."""
+        return [r for st in self.strata for r in st.listed()]
 
     def derive(self, state: int) -> int:
         """`state` with its derived atoms recomputed from its basic atoms."""
         s = state & ~self.derived_mask
+        if not self.sparse:
+            for stratum in self.strata:
+                s = stratum.close(s)
+            return s
+        import numpy as np  # noqa: PLC0415 (large tasks only; the CLI's cold start imports no numpy)
+
+        size = max(self.nbytes, (s.bit_length() + 7) // 8)
+        bits = np.unpackbits(np.frombuffer(s.to_bytes(size, "little"), dtype=np.uint8), bitorder="little")
+        true = set(np.flatnonzero(bits).tolist())
+        made: list[int] = []
         for stratum in self.strata:
-            s = stratum.close(s)
-        return s
+            stratum.close_sparse(true, made, lambda: s | self._mask(made))
+        return s | self._mask(made)
+
+    def _mask(self, atoms: list[int]) -> int:
+        if len(atoms) < 64 or not self.sparse:
+            out = 0
+            for a in atoms:
+                out |= 1 << a
+            return out
+        import numpy as np  # noqa: PLC0415
+
+        bits = np.zeros(self.nbytes * 8, dtype=np.uint8)
+        bits[atoms] = 1
+        return int.from_bytes(np.packbits(bits, bitorder="little").tobytes(), "little")
 
 
 class _Stratum:
-    def __init__(self, rules: list[tuple[int, Condition]]) -> None:
-        self.heads = [1 << h for h, _ in rules]
-        self.conds = [c for _, c in rules]
+    """One stratum's rules: heads, conditions (Condition masks, or with `sparse` atom lists) and watchers."""
+
+    def __init__(self, rules: list[tuple[int, tuple]], sparse: bool) -> None:
+        self.head_ids = [h for h, _ in rules]
+        self.heads = [1 << h for h in self.head_ids] if not sparse else []
+        self.lists = [_literals(body) for _, body in rules]
+        self.conds = [] if sparse else [Condition(body) for _, body in rules]
         self.watchers: dict[int, list[int]] = {}
-        for i, (_, c) in enumerate(rules):
-            for atom in _condition_atoms(c):
+        for i, (pos, neg, rest) in enumerate(self.lists):
+            for atom in [*pos, *neg, *_formula_atoms(rest)]:
                 self.watchers.setdefault(atom, []).append(i)
+        if not sparse:
+            self.lists = [(list(p), list(n), r) for p, n, r in self.lists]
+
+    def listed(self) -> list[tuple[int, list[int], list[int], tuple | None]]:
+        return [(h, list(p), list(n), r) for h, (p, n, r) in zip(self.head_ids, self.lists)]
 
     def close(self, s: int) -> int:
         heads, conds, watchers = self.heads, self.conds, self.watchers
@@ -107,24 +151,48 @@ class _Stratum:
                 todo.extend(watchers.get(bit.bit_length() - 1, ()))
         return s
 
+    def close_sparse(self, true: set[int], made: list[int], state: Callable[[], int]) -> None:
+        """The same fixpoint over a set of true atoms; derived heads go to `true` and `made`. `state()`: the state
+        as an int, for the rare rule whose condition is not a conjunction of literals."""
+        heads, lists, watchers = self.head_ids, self.lists, self.watchers
+        todo = list(range(len(heads)))
+        while todo:
+            i = todo.pop()
+            h = heads[i]
+            if h in true:
+                continue
+            pos, neg, rest = lists[i]
+            if all(a in true for a in pos) and not any(a in true for a in neg) and \
+                    (rest is None or evaluate(rest, state())):
+                true.add(h)
+                made.append(h)
+                todo.extend(watchers.get(h, ()))
 
-def _condition_atoms(c: Condition) -> list[int]:
-    """The atoms whose truth a condition reads (positive literals and those inside its general part)."""
-    out = []
-    m = c.pos
-    while m:
-        low = m & -m
-        out.append(low.bit_length() - 1)
-        m ^= low
-    stack = [c.rest] if c.rest is not None else []
+
+def _literals(g: tuple) -> tuple[tuple[int, ...], tuple[int, ...], tuple | None]:
+    """A ground formula as (positive atom ids, negated atom ids, the rest as a formula or None)."""
+    pos, neg, rest = [], [], []
+    for c in (g[1] if g[0] == "and" else (g,)) if g != GTRUE else ():
+        if c[0] == "atom":
+            pos.append(c[1])
+        elif c[0] == "not" and c[1][0] == "atom":
+            neg.append(c[1][1])
+        else:
+            rest.append(c)
+    return tuple(pos), tuple(neg), ("and", tuple(rest)) if rest else None
+
+
+def _formula_atoms(g: tuple | None) -> list[int]:
+    """The atoms a ground formula reads."""
+    out, stack = [], [g] if g is not None else []
     while stack:
-        g = stack.pop()
-        if g[0] == "atom":
-            out.append(g[1])
-        elif g[0] == "not":
-            stack.append(g[1])
-        elif g[0] in ("and", "or"):
-            stack.extend(g[1])
+        x = stack.pop()
+        if x[0] == "atom":
+            out.append(x[1])
+        elif x[0] == "not":
+            stack.append(x[1])
+        elif x[0] in ("and", "or"):
+            stack.extend(x[1])
     return out
 
 

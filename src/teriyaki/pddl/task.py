@@ -326,7 +326,13 @@ class _GroundActions:
 
 
 def atom_ids(mask: int) -> list[int]:
-    """The atom indices set in a state or mask, ascending (one pass per set bit, not per atom)."""
+    """The atom indices set in a state or mask, ascending (one pass per set bit, not per atom; past 4096 bits
+    through numpy, since each pass copies the int: psr-large's 182,488 atoms)."""
+    if mask.bit_length() > 4096:
+        import numpy as np  # noqa: PLC0415 (not at import: `validate`'s cold start)
+
+        raw = np.frombuffer(mask.to_bytes((mask.bit_length() + 7) // 8, "little"), dtype=np.uint8)
+        return np.flatnonzero(np.unpackbits(raw, bitorder="little")).tolist()
     out = []
     while mask:
         low = mask & -mask

@@ -42,8 +42,10 @@ class RelaxedTask:
                     ce_adds = atom_ids(ce.add) + self._negations(atom_ids(ce.delete))
                     for cond in self._condition(ce.cond):
                         self._op(sorted(set(base) | cond), ce_adds, a.id)
-        for head, cond in task.axioms.rules() if task.axioms is not None else ():
-            for atoms in self._condition(cond):
+        covered = set(atom_ids(self.negmask))
+        for head, pos, neg, rest in task.axioms.rules() if task.axioms is not None else ():
+            base = set(pos) | {n + p for p in neg if p in covered}
+            for atoms in [base] if rest is None else [base | d for d in self._disjuncts(rest)]:
                 self._op(sorted(atoms), [head], AXIOM)
         self.goal = atom_ids(task.goal.pos) + [n + p for p in atom_ids(task.goal.neg & self.negmask)]
         self.goal_neg_unseen = task.goal.neg & ~self.negmask  # negative goals the facts do not cover (derived)
