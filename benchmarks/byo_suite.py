@@ -51,8 +51,8 @@ def learn(domain: str) -> dict:
     code, text, seconds = run_child(cmd, LEARN_BUDGET + 900)
     row = {"domain": domain, "example": example.name, "exit": code, "seconds": round(seconds, 1),
            "command": " ".join(["teriyaki", *cmd[3:]])}
-    if code == 0:
-        summary = json.loads(text.strip().splitlines()[-1])
+    if code == 0:  # the summary is the last JSON line (progress and the closing message go to stderr, merged)
+        summary = json.loads(next(line for line in reversed(text.splitlines()) if line.startswith("{")))
         row.update({k: summary[k] for k in ("generated", "train_tasks", "learning_seconds", "held-out", "example")})
         row["teachers"] = summary["learn"].get("teachers")
         row["samples"] = summary["learn"].get("samples")
@@ -80,7 +80,7 @@ def plan(domain: str, problem: Path, limit: float) -> list[dict]:
             row: dict = {"task": f"{domain}/{problem.stem}", "planner": planner, "seconds": round(seconds, 3),
                          "solved": False}
             if planner == "teriyaki" and code is not None:
-                last = text.strip().splitlines()[-1] if text.strip() else "{}"
+                last = next((line for line in reversed(text.splitlines()) if line.startswith("{")), "{}")
                 try:
                     info = json.loads(last)
                     row.update(first_plan_s=info.get("first_plan_s"), policy_alone=info.get("greedy"),
