@@ -26,17 +26,18 @@ BLOCKS_EXAMPLE = """(define (problem ex) (:domain blocksworld) (:objects a b c d
 
 # Typed, with costs and a conditional effect: a truck that drives between depots and carries every parcel
 # loaded on it along (a `forall`/`when` effect), paying the road's length.
-HAULING = """(define (domain hauling) (:requirements :typing :conditional-effects :action-costs)
+HAULING = """(define (domain hauling) (:requirements :typing :conditional-effects :action-costs :negative-preconditions)
  (:types place thing - object truck parcel - thing)
- (:predicates (at ?x - thing ?p - place) (in ?x - parcel) (road ?a ?b - place))
+ (:predicates (at ?x - thing ?p - place) (in ?x - parcel ?t - truck) (loaded ?x - parcel) (road ?a ?b - place))
  (:functions (total-cost) - number (length ?a ?b - place) - number)
  (:action drive :parameters (?t - truck ?a ?b - place) :precondition (and (at ?t ?a) (road ?a ?b))
   :effect (and (not (at ?t ?a)) (at ?t ?b) (increase (total-cost) (length ?a ?b))
-               (forall (?x - parcel) (when (in ?x) (and (not (at ?x ?a)) (at ?x ?b))))))
- (:action load :parameters (?x - parcel ?t - truck ?p - place) :precondition (and (at ?x ?p) (at ?t ?p))
-  :effect (and (in ?x) (increase (total-cost) 1)))
- (:action unload :parameters (?x - parcel ?t - truck ?p - place) :precondition (and (in ?x) (at ?t ?p))
-  :effect (and (not (in ?x)) (increase (total-cost) 1))))"""
+               (forall (?x - parcel) (when (in ?x ?t) (and (not (at ?x ?a)) (at ?x ?b))))))
+ (:action load :parameters (?x - parcel ?t - truck ?p - place)
+  :precondition (and (at ?x ?p) (at ?t ?p) (not (loaded ?x)))
+  :effect (and (in ?x ?t) (loaded ?x) (increase (total-cost) 1)))
+ (:action unload :parameters (?x - parcel ?t - truck ?p - place) :precondition (and (in ?x ?t) (at ?t ?p))
+  :effect (and (not (in ?x ?t)) (not (loaded ?x)) (increase (total-cost) 1))))"""
 
 HAULING_EXAMPLE = """(define (problem h1) (:domain hauling)
  (:objects d1 d2 d3 - place t - truck p1 p2 - parcel)
@@ -132,3 +133,57 @@ def test_generator_command_fills_seed_and_size_and_skips_duplicates(tmp_path: Pa
                         "echo '(define (problem' {seed}", "--n", "2", "--out", str(tmp_path / "o")],
                        capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "--generator-cmd" in r.stderr
+
+
+GRIPPER = """(define (domain gripper-strips)
+ (:predicates (room ?r) (ball ?b) (gripper ?g) (at-robby ?r) (at ?b ?r) (free ?g) (carry ?o ?g))
+ (:action move :parameters (?from ?to) :precondition (and (room ?from) (room ?to) (at-robby ?from))
+  :effect (and (at-robby ?to) (not (at-robby ?from))))
+ (:action pick :parameters (?obj ?room ?gripper)
+  :precondition (and (ball ?obj) (room ?room) (gripper ?gripper) (at ?obj ?room) (at-robby ?room) (free ?gripper))
+  :effect (and (carry ?obj ?gripper) (not (at ?obj ?room)) (not (free ?gripper))))
+ (:action drop :parameters (?obj ?room ?gripper)
+  :precondition (and (ball ?obj) (room ?room) (gripper ?gripper) (carry ?obj ?gripper) (at-robby ?room))
+  :effect (and (at ?obj ?room) (free ?gripper) (not (carry ?obj ?gripper)))))"""
+GRIPPER_EXAMPLE = """(define (problem g2) (:domain gripper-strips) (:objects rooma roomb ball1 ball2 left right)
+ (:init (room rooma) (room roomb) (ball ball1) (ball ball2) (at-robby rooma) (free left) (free right)
+  (at ball1 rooma) (at ball2 rooma) (gripper left) (gripper right))
+ (:goal (and (at ball1 roomb) (at ball2 roomb))))"""
+
+
+def _one_true(task: Task, state: int, pred: str, position: int) -> bool:
+    """Whether every object has at most one `pred` atom at `position` (a ball in one room, one robot place)."""
+    seen = [f[1:position + 1] + f[position + 2:] for f in task.facts(state) if f[0] == pred]
+    return len(seen) == len(set(seen))
+
+
+@pytest.mark.parametrize("domain, example, settings, counts", [
+    (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(scale=3), {"ball": 6, "gripper": 6, "room": 6}),
+    (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(objects=(("ball", 5),)), {"ball": 5, "gripper": 2, "room": 2}),
+    (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(objects=(("ball", 1),)), {"ball": 1, "gripper": 2, "room": 2}),
+    (HAULING, HAULING_EXAMPLE, WalkSettings(scale=2), {"place": 6, "truck": 2, "parcel": 4}),
+], ids=["gripper-x3", "gripper-5-balls", "gripper-1-ball", "hauling-x2"])
+def test_resized_examples_keep_states_sound_and_tasks_solvable(tmp_path: Path, domain: str, example: str,
+                                                                settings: WalkSettings, counts: dict) -> None:
+    d, e = _files(tmp_path, domain, example)
+    model = load_domain_text(domain)
+    for text in WalkGenerator(d, e, settings).generate(12, seed=3):
+        task = Task(model, load_problem_text(text, model))
+        kinds = {}
+        for typ in task.problem.objects.values():
+            kinds[typ] = kinds.get(typ, 0) + 1
+        for f in task.static_facts:
+            if len(f) == 2:
+                kinds[f[0]] = kinds.get(f[0], 0) + 1
+        assert {k: kinds[k] for k in counts} == counts
+        robots = [f for f in task.facts(task.init) if f[0] == "at-robby"]
+        assert len(robots) == (1 if domain == GRIPPER else 0)  # a cloned room brings no second robot
+        assert _one_true(task, task.init, "at", 1)  # nothing in two places at once
+        plan = PLANNERS["ff"](task, time_limit=30).plan
+        assert plan is not None and validate(task, plan).valid
+
+
+def test_resizing_an_unknown_kind_is_one_line(tmp_path: Path) -> None:
+    d, e = _files(tmp_path, GRIPPER, GRIPPER_EXAMPLE)
+    with pytest.raises(TeriyakiError, match="no objects of kind 'robot'"):
+        WalkGenerator(d, e, WalkSettings(objects=(("robot", 2),)))

@@ -20,6 +20,7 @@ are. The exact command and settings are in DIR/pipeline.json, the figures in DIR
 from __future__ import annotations
 
 import json
+import random
 import shutil
 import sys
 import time
@@ -50,6 +51,8 @@ class PipelineConfig:
     init_steps: tuple[int, int] = (0, 30)
     goal_steps: tuple[int, int] = (3, 40)
     goal_size: int | None = None
+    scales: list[float] = field(default_factory=lambda: [1.0])  # object counts x the example's, taking turns
+    objects: list[tuple[str, int]] = field(default_factory=list)  # (type, count) for every scale
     generator_cmd: str | None = None  # instead of walks: a command printing one problem ({seed}, {size})
     sizes: list[str] = field(default_factory=lambda: ["1"])
     time_budget: float = 900.0  # seconds for generation, teachers and training together (the 15 minutes)
@@ -63,7 +66,7 @@ class PipelineConfig:
 
     def generation_key(self) -> dict:
         keys = ("domain", "examples", "tasks", "held_out", "seed", "init_steps", "goal_steps", "goal_size",
-                "generator_cmd", "sizes")
+                "scales", "objects", "generator_cmd", "sizes")
         return {k: _plain(getattr(self, k)) for k in keys}
 
 
@@ -100,12 +103,14 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
     texts: list[str] = []
     if cfg.generator_cmd:
         texts = CommandGenerator(cfg.domain, cfg.generator_cmd, cfg.sizes).generate(n, cfg.seed)
-    else:  # the examples take turns; each one's tasks are distinct, and across examples the objects differ
-        share = [n // len(cfg.examples) + (i < n % len(cfg.examples)) for i in range(len(cfg.examples))]
-        settings = WalkSettings(cfg.init_steps, cfg.goal_steps, cfg.goal_size)
-        for example, k in zip(cfg.examples, share):
+    else:  # every (example, scale) its share; each one's tasks are distinct, and across them the objects differ
+        sources = [(e, f) for e in cfg.examples for f in cfg.scales]
+        share = [n // len(sources) + (i < n % len(sources)) for i in range(len(sources))]
+        for (example, scale), k in zip(sources, share):
+            settings = WalkSettings(cfg.init_steps, cfg.goal_steps, cfg.goal_size, scale, tuple(cfg.objects))
             texts += WalkGenerator(cfg.domain, example, settings).generate(k, cfg.seed)
         texts = list(dict.fromkeys(texts))  # two examples alike may give one task twice
+        random.Random(cfg.seed).shuffle(texts)  # sizes mixed in both splits
     width = len(str(n))
     every = max(1, len(texts) // cfg.held_out) if cfg.held_out else 0  # held-out tasks spread over the walks
     held = set(range(every - 1, len(texts), every)[:cfg.held_out]) if every else set()

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from ..byo.pipeline import PipelineConfig
+from ..pddl.errors import TeriyakiError
 from .options import default_of, given
 
 OPTIONS = ("tasks", "held_out", "seed", "goal_size", "generator_cmd", "time_budget", "teacher_time", "eval_time",
@@ -29,7 +30,10 @@ def add_pipeline(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--seed", type=int, help="default 0")
     g.add_argument("--init-steps", metavar="MIN:MAX", help="walk to a new initial state (default 0:30)")
     g.add_argument("--goal-steps", metavar="MIN:MAX", help="further walk to the goal's state (default 3:40)")
-    g.add_argument("--goal-size", type=int, help="goal atoms per task (default: the example's)")
+    g.add_argument("--goal-size", type=int, help="goal atoms per task (default: the example's, times the scale)")
+    g.add_argument("--scale", metavar="F[,F...]", help="object counts x the example's, each scale its share of the "
+                   "tasks (e.g. 1,2,3: models meet larger tasks; default 1)")
+    g.add_argument("--objects", action="append", default=[], metavar="TYPE=N", help="N objects of TYPE (repeatable)")
     g.add_argument("--generator-cmd", metavar="'CMD {seed} {size}'", help="instead of walks: a command printing one "
                    "problem")
     g.add_argument("--size", action="append", default=[], help="value(s) for {size}, cycled (repeatable)")
@@ -50,7 +54,7 @@ def add_pipeline(sub: argparse._SubParsersAction) -> None:
 
 def run_pipeline_command(args: argparse.Namespace) -> int:
     from ..byo.pipeline import run_pipeline
-    from ..domains.walks import parse_range
+    from ..domains.walks import parse_objects, parse_range
 
     kw = given(args, PipelineConfig, OPTIONS)
     for name in ("init_steps", "goal_steps"):
@@ -58,6 +62,15 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
             kw[name] = parse_range(getattr(args, name), "--" + name.replace("_", "-"))
     if args.size:
         kw["sizes"] = args.size
+    if args.scale:
+        try:
+            kw["scales"] = [float(x) for x in args.scale.split(",")]
+        except ValueError:
+            raise TeriyakiError(f"--scale {args.scale!r}: expected numbers, e.g. 1,2,3") from None
+        if any(f <= 0 for f in kw["scales"]):
+            raise TeriyakiError(f"--scale {args.scale!r}: scales must be positive")
+    if args.objects:
+        kw["objects"] = list(parse_objects(args.objects))
     cfg = PipelineConfig(domain=Path(args.domain), examples=[Path(e) for e in args.examples], out=Path(args.out),
                          **kw)
     summary = run_pipeline(cfg, ["teriyaki", *sys.argv[1:]], progress=not args.quiet)

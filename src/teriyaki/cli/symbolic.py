@@ -111,7 +111,11 @@ def add_generate(sub: argparse._SubParsersAction) -> None:
                    "to a new one (default 0:30)")
     w.add_argument("--goal-steps", default="3:40", metavar="MIN:MAX", help="further walk to the state the goal is "
                    "drawn from (default 3:40)")
-    w.add_argument("--goal-size", type=int, help="goal atoms per task (default: as many as the example's goal)")
+    w.add_argument("--goal-size", type=int, help="goal atoms per task (default: as many as the example's goal, "
+                   "times --scale)")
+    w.add_argument("--scale", type=float, default=1.0, help="objects of every type, times the example's (clones "
+                   "of its objects; default 1)")
+    w.add_argument("--objects", action="append", default=[], metavar="TYPE=N", help="N objects of TYPE (repeatable)")
     w.add_argument("--generator-cmd", metavar="'CMD {seed} {size}'", help="a shell command that prints one "
                    "problem (the field's generators): {seed} and {size} are filled in per problem")
     w.add_argument("--size", action="append", default=[], help="value(s) for {size}, cycled (repeatable)")
@@ -141,13 +145,14 @@ def run_generate(args: argparse.Namespace) -> int:
 def any_domain_source(args: argparse.Namespace) -> tuple[str, object]:
     """The domain text and `(n, seed) -> texts` of --example (random walks) or --generator-cmd."""
     from ..domains.command import CommandGenerator
-    from ..domains.walks import WalkGenerator, WalkSettings, parse_range
+    from ..domains.walks import WalkGenerator, WalkSettings, parse_objects, parse_range
     from ..pddl.syntax import read_text
 
     text = read_text(args.domain)
     if args.example:
         settings = WalkSettings(parse_range(args.init_steps, "--init-steps"),
-                                parse_range(args.goal_steps, "--goal-steps"), args.goal_size)
+                                parse_range(args.goal_steps, "--goal-steps"), args.goal_size, args.scale,
+                                parse_objects(args.objects))
         return text, WalkGenerator(args.domain, args.example, settings).generate
     return text, CommandGenerator(args.domain, args.generator_cmd, args.size or ["1"]).generate
 

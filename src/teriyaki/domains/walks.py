@@ -9,8 +9,10 @@ state is a state the domain's actions can produce, so
   predicates the example's goal uses, as many as the example's goal has (at least one not already true),
 
 and every task generated is solvable by construction (the second walk is a plan) and reads like the user's tasks
-(same objects, static facts, action costs and metric). Walks prefer states not visited yet, so they go somewhere
-rather than back and forth; their lengths are drawn per task from the ranges given, which spreads difficulty.
+(same objects, static facts, action costs and metric). Where the user asks, the example is resized first (more or
+fewer objects of a type, `resized`), so a model trained on its tasks meets other sizes. Walks prefer states not
+visited yet, so they go somewhere rather than back and forth; their lengths are drawn per task from the ranges
+given, which spreads difficulty.
 Tasks are distinct (a canonical hash of their initial state and goal), deterministic for `seed` and prefix-stable
 (task i depends only on the seed and on the tasks before it): the contract of `family.Generator`.
 """
@@ -19,23 +21,118 @@ from __future__ import annotations
 
 import hashlib
 import random
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
 from ..pddl.grounding import conjuncts
-from ..pddl.lifted import Atom
+from ..pddl.lifted import Atom, ProblemModel
 
 MAX_TRIES_PER_TASK = 50  # walks per wanted task before giving up (duplicates, goals already true)
 
 
 @dataclass(frozen=True)
 class WalkSettings:
-    """Walk lengths (inclusive ranges, in actions) and the goal's size (None: the example's)."""
+    """Walk lengths (inclusive ranges, in actions), the goal's size (None: the example's) and the objects: `scale`
+    multiplies the example's count of every type, `objects` sets a type's count (see `resized`)."""
 
     init_steps: tuple[int, int] = (0, 30)
     goal_steps: tuple[int, int] = (3, 40)
     goal_size: int | None = None
+    scale: float = 1.0
+    objects: tuple[tuple[str, int], ...] = ()
+
+
+def resized(task: Task, counts: dict[str, int], rng: random.Random) -> ProblemModel:
+    """The example with `counts[kind]` objects of each kind, a kind being a declared type or a unary static
+    predicate (`ball` in untyped gripper). More by cloning the kind's objects in turn, fewer by dropping the last
+    ones with every fact naming them. A clone gets its original's static facts (a new room has its doors) and its
+    fluent facts except where the fact, read as a function of its other arguments, has one value at the clone's
+    position in every state seen on random walks: a new room gets no robot and no balls (`at-robby`, `at ?b
+    ?room` are functions), a new ball lies where its original lies (many balls share a room), a new gripper is
+    free. The walks then run in the resized task's own state space, so its tasks are still solvable by
+    construction."""
+    problem = task.problem
+    functional = _functional_positions(task, rng)
+    objects = dict(problem.objects)
+    init, functions = set(problem.init), dict(problem.functions)
+    kinds = _kinds(task)
+    for kind, want in counts.items():
+        mine = kinds.get(kind, [])
+        if not mine:
+            raise TeriyakiError(f"{problem.file or 'example'}: no objects of kind {kind!r} to resize (kinds: "
+                                f"{', '.join(sorted(kinds))})")
+        if want < 1:
+            raise TeriyakiError(f"--objects {kind}={want}: expected at least 1")
+        for gone in mine[want:]:
+            del objects[gone]
+            init = {a for a in init if gone not in a.args}
+            functions = {k: v for k, v in functions.items() if gone not in k[1:]}
+        for k in range(want - len(mine)):
+            source, clone = mine[k % len(mine)], _fresh(f"{kind}-{k + 1}", objects)
+            objects[clone] = problem.objects[source]
+            for a in problem.init:
+                if source in a.args and (a.pred in task.static_predicates or not any(
+                        (a.pred, i) in functional for i, x in enumerate(a.args) if x == source)):
+                    init.add(Atom(a.pred, tuple(clone if x == source else x for x in a.args)))
+            functions |= {(f[0], *(clone if x == source else x for x in f[1:])): v
+                          for f, v in problem.functions.items() if source in f[1:]}
+    return replace(problem, objects=objects, init=frozenset(init), functions=functions)
+
+
+def _kinds(task: Task) -> dict[str, list[str]]:
+    """Kind -> the example's objects of that kind, in order: by declared type, and by unary static predicate."""
+    out: dict[str, list[str]] = {}
+    for obj, typ in task.problem.objects.items():
+        out.setdefault(typ, []).append(obj)
+    for fact in sorted(task.static_facts):
+        if len(fact) == 2 and fact[1] in task.problem.objects:
+            out.setdefault(fact[0], []).append(fact[1])
+    return out
+
+
+def _functional_positions(task: Task, rng: random.Random, walks: int = 40, steps: int = 40) -> set[tuple[str, int]]:
+    """(fluent predicate, position) pairs where, in every state seen on random walks from the example's initial
+    state, the atoms that agree on the other arguments have at most one value at that position."""
+    states = {task.init}
+    for _ in range(walks):
+        s = task.init
+        for _ in range(steps):
+            successors = [t for _, t in task.successors(s)]
+            if not successors:
+                break
+            s = rng.choice(successors)
+            states.add(s)
+    candidates = {(a[0], i) for a in task.atoms for i in range(1, len(a))}
+    for s in states:
+        seen: set[tuple] = set()
+        for f in task.facts(s):
+            for i in range(1, len(f)):
+                if (f[0], i) in candidates:
+                    key = (f[0], i, f[1:i] + f[i + 1:])
+                    if key in seen:
+                        candidates.discard((f[0], i))
+                    seen.add(key)
+    return {(p, i - 1) for p, i in candidates}  # positions among the arguments (0-based)
+
+
+def parse_objects(items: list[str]) -> tuple[tuple[str, int], ...]:
+    """`TYPE=N` items (--objects) -> ((type, n), ...) (one-line error otherwise)."""
+    out = []
+    for item in items:
+        typ, sep, n = item.partition("=")
+        if not sep or not typ or not n.isdigit():
+            raise TeriyakiError(f"--objects {item!r}: expected TYPE=N (N objects of that type)")
+        out.append((typ.lower(), int(n)))
+    return tuple(out)
+
+
+def _fresh(name: str, taken: dict[str, str]) -> str:
+    out, k = name, 1
+    while out in taken:
+        k += 1
+        out = f"{name}-{k}"
+    return out
 
 
 def parse_range(text: str, what: str) -> tuple[int, int]:
@@ -55,14 +152,22 @@ class WalkGenerator:
 
     def __init__(self, domain_file: str | Path, example_file: str | Path, settings: WalkSettings = WalkSettings()):
         domain = load_domain(domain_file)
-        self.task = task = Task(domain, load_problem(example_file, domain))
+        task = Task(domain, load_problem(example_file, domain))
+        counts = dict(settings.objects)
+        if settings.scale != 1.0:  # every kind that does not contain another (untyped: ball, gripper, room)
+            kinds = _kinds(task)
+            leaves = {k: v for k, v in kinds.items() if not any(set(w) < set(v) for w in kinds.values())}
+            counts = {k: max(1, round(settings.scale * len(v))) for k, v in leaves.items()} | counts
+        if counts:
+            task = Task(domain, resized(task, counts, random.Random(0)))
+        self.task = task
         self.example = str(example_file)
         self.settings = settings
         goal_atoms = [c for c in conjuncts(task.problem.goal) if isinstance(c, Atom)]
         self.goal_predicates = sorted({a.pred for a in goal_atoms})
         if not self.goal_predicates:
             raise TeriyakiError(f"{example_file}: the goal has no positive atom to draw new goals from")
-        self.goal_size = settings.goal_size or len(goal_atoms)
+        self.goal_size = settings.goal_size or max(1, round(settings.scale * len(goal_atoms)))
         if settings.goal_size is not None and settings.goal_size < 1:
             raise TeriyakiError(f"--goal-size {settings.goal_size}: expected at least 1")
         if not task.applicable_actions(task.init):
