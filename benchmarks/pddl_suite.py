@@ -63,12 +63,11 @@ def tasks(every: int = 1, domains: list[str] | None = None) -> list[tuple[str, P
     names = json.loads((ARCHIVE.parent / "suites.json").read_text())["satisficing"]
     out = []
     for d in sorted(names):
-        if domains and d not in domains:
-            continue
         folder = root / d
         problems = sorted(p for p in folder.glob("*.pddl") if "domain" not in p.name)
         out.extend((f"{d}/{p.stem}", p, domain_file(folder, p)) for p in problems)
-    return out[::every]
+    # every N-th of the whole suite, then the domains asked for: a run on a few domains measures the same sample
+    return [t for t in out[::every] if not domains or t[0].split("/")[0] in domains]
 
 
 # ---------------------------------------------------------------- workers (each in its own process)
