@@ -57,6 +57,7 @@ class PipelineConfig:
     sizes: list[str] = field(default_factory=lambda: ["1"])
     time_budget: float = 900.0  # seconds for generation, teachers and training together (the 15 minutes)
     teacher_time: float = 10.0  # seconds per training task and teacher
+    optimal_time: float = 2.0  # seconds for an optimal teacher plan (bfs) first: generated tasks are small
     eval_time: float = 10.0  # seconds per evaluated task (plan-task's limit)
     epochs: int = 40
     hidden: int = 64
@@ -128,7 +129,7 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
 def _learn(cfg: PipelineConfig, train: list[Path], budget: float, progress: bool) -> dict:
     record = cfg.out / "learn.json"
     settings = {"generation": cfg.generation_key(), **{k: getattr(cfg, k) for k in (
-        "teacher_time", "epochs", "hidden", "iterations", "time_budget")}}
+        "teacher_time", "optimal_time", "epochs", "hidden", "iterations", "time_budget")}}
     if record.exists() and (cfg.out / MODEL / "config.json").exists():
         done = json.loads(record.read_text())
         if done.get("settings") == settings:
@@ -139,6 +140,7 @@ def _learn(cfg: PipelineConfig, train: list[Path], budget: float, progress: bool
     from ..model.relational.checkpoint import load_relational, save_relational  # noqa: PLC0415
 
     summary = learn(LearnConfig(dk=cfg.out / DK, domain=cfg.domain, tasks=train, teacher_time=cfg.teacher_time,
+                                optimal_time=cfg.optimal_time,
                                 time_budget=budget, epochs=cfg.epochs, hidden=cfg.hidden,
                                 iterations=cfg.iterations, workers=cfg.workers, seed=cfg.seed,
                                 threads=cfg.threads), progress=progress)

@@ -12,7 +12,8 @@ from ..byo.pipeline import PipelineConfig
 from ..pddl.errors import TeriyakiError
 from .options import default_of, given
 
-OPTIONS = ("tasks", "held_out", "seed", "goal_size", "generator_cmd", "time_budget", "teacher_time", "eval_time",
+OPTIONS = ("tasks", "held_out", "seed", "goal_size", "generator_cmd", "time_budget", "teacher_time", "optimal_time",
+           "eval_time",
            "epochs", "hidden", "iterations", "workers", "threads")
 
 
@@ -42,6 +43,8 @@ def add_pipeline(sub: argparse._SubParsersAction) -> None:
                    f"{default_of(PipelineConfig, 'time_budget'):g})")
     t.add_argument("--teacher-time", type=float, help="seconds per task and teacher (default "
                    f"{default_of(PipelineConfig, 'teacher_time'):g})")
+    t.add_argument("--optimal-time", type=float, help="seconds for an optimal teacher plan (bfs) before ff and "
+                   f"lama-first (default {default_of(PipelineConfig, 'optimal_time'):g}; 0: none)")
     for name in ("epochs", "hidden", "iterations"):
         t.add_argument(f"--{name}", type=int, help=f"default {default_of(PipelineConfig, name)}")
     t.add_argument("--workers", type=int, help="teacher processes (default 1)")

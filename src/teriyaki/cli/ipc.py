@@ -11,7 +11,8 @@ from pathlib import Path
 from ..ipc.config import DEAD_ENDS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE, LearnConfig
 from .options import default_of, given, time_left
 
-LEARN_OPTIONS = ("teacher_time", "time_budget", "epochs", "hidden", "iterations", "workers", "seed", "threads")
+LEARN_OPTIONS = ("teacher_time", "optimal_time", "time_budget", "epochs", "hidden", "iterations", "workers", "seed",
+                 "threads")
 
 
 def add_learn(sub: argparse._SubParsersAction) -> None:
@@ -21,6 +22,8 @@ def add_learn(sub: argparse._SubParsersAction) -> None:
     lr.add_argument("tasks", nargs="+", metavar="TASK")
     lr.add_argument("--teacher-time", type=float, help="seconds per task for each teacher planner (ff, and Fast "
                     f"Downward lama-first when installed; default {default_of(LearnConfig, 'teacher_time')})")
+    lr.add_argument("--optimal-time", type=float, help="seconds for an optimal plan by bfs before the teachers "
+                    f"(default {default_of(LearnConfig, 'optimal_time'):g}: none)")
     lr.add_argument("--time-budget", type=float, help="seconds for the whole run (default "
                     f"{default_of(LearnConfig, 'time_budget')})")
     for name in ("epochs", "hidden", "iterations"):

@@ -16,6 +16,7 @@ class LearnConfig:
     domain: Path
     tasks: list[Path]
     teacher_time: float = 20.0  # seconds per training task and teacher planner
+    optimal_time: float = 0.0  # seconds for an optimal plan by bfs first (0: none; the pipeline's small tasks: 2)
     time_budget: float = 3600.0  # seconds for the whole learn run (teacher + training)
     epochs: int = 40
     hidden: int = 64

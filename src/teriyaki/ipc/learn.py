@@ -37,10 +37,20 @@ from ..planners.postprocess import eliminate_redundant
 from .config import LearnConfig
 
 
-def _solve(domain_file: str, task_file: str, teacher_time: float) -> tuple[str, list[tuple[str, tuple]] | None, str]:
-    """The cheapest valid plan our teachers find for one task (run in a worker process)."""
+def _solve(domain_file: str, task_file: str, teacher_time: float,
+           optimal_time: float = 0.0) -> tuple[str, list[tuple[str, tuple]] | None, str]:
+    """The cheapest valid plan our teachers find for one task (run in a worker process): with `optimal_time`, an
+    optimal plan by `bfs` (uniform-cost where costs differ) if it finds one that fast, else the cheaper of ff's
+    and lama-first's."""
     domain = load_domain(domain_file)
     task = Task(domain, load_problem(task_file, domain))
+    if optimal_time > 0:
+        try:
+            plan = PLANNERS["bfs"](task, time_limit=optimal_time).plan
+        except (PlannerTimeout, NoPlan, TeriyakiError):
+            plan = None
+        if plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid:
+            return task_file, [(a.name, a.args) for a in plan], "bfs"
     best, used = None, ""
     teachers = ["ff"] + (["fd"] if fast_downward_driver() is not None else [])
     for name in teachers:
@@ -90,7 +100,7 @@ def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: 
     spend the whole budget and leave an untrained DK)."""
     pairs, teachers = [], {}
     with ProcessPoolExecutor(max_workers=max(1, cfg.workers)) as pool:
-        jobs = [pool.submit(_solve, str(cfg.domain), f, cfg.teacher_time) for f in tasks]
+        jobs = [pool.submit(_solve, str(cfg.domain), f, cfg.teacher_time, cfg.optimal_time) for f in tasks]
         for job in tqdm(jobs, desc="teacher", disable=not progress, file=sys.stderr):
             try:
                 if stop.set:
