@@ -53,7 +53,8 @@ def learn(domain: str) -> dict:
            "command": " ".join(["teriyaki", *cmd[3:]])}
     if code == 0:  # the summary is the last JSON line (progress and the closing message go to stderr, merged)
         summary = json.loads(next(line for line in reversed(text.splitlines()) if line.startswith("{")))
-        row.update({k: summary[k] for k in ("generated", "train_tasks", "learning_seconds", "held-out", "example")})
+        row.update({k: summary[k] for k in ("generated", "train_tasks", "learning_seconds", "held-out")})
+        row["example_eval"] = summary["example"]
         row["teachers"] = summary["learn"].get("teachers")
         row["samples"] = summary["learn"].get("samples")
     else:

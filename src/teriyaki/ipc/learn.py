@@ -26,31 +26,36 @@ from tqdm import tqdm
 from ..model.pairs import Pair
 from ..model.relational.checkpoint import save_dk
 from ..model.relational.graph import Vocabulary
+from ..model.relational.labels import LabelledPlan
 from ..model.relational.network import RelationalConfig, RelationalNet
 from ..model.relational.train import samples_of, train_step
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step
 from ..pddl.validate import validate
 from ..planners import PLANNERS, NoPlan, PlannerTimeout
+from ..planners.bfs import optimal_actions
 from ..planners.external import fast_downward_driver
 from ..planners.postprocess import eliminate_redundant
 from .config import LearnConfig
 
+Named = list[tuple[str, tuple]]  # actions as (name, args): what crosses the process boundary
+
 
 def _solve(domain_file: str, task_file: str, teacher_time: float,
-           optimal_time: float = 0.0) -> tuple[str, list[tuple[str, tuple]] | None, str]:
-    """The cheapest valid plan our teachers find for one task (run in a worker process): with `optimal_time`, an
-    optimal plan by `bfs` (uniform-cost where costs differ) if it finds one that fast, else the cheaper of ff's
-    and lama-first's."""
+           optimal_time: float = 0.0) -> tuple[str, Named | None, str, list[Named] | None]:
+    """The cheapest valid plan our teachers find for one task (run in a worker process), and per step every optimal
+    action where known. With `optimal_time`: an optimal plan if one is found that fast, every action on some
+    shortest path as the step's labels (`bfs.optimal_actions`; under costs that differ, uniform-cost search's one
+    plan); else the cheaper of ff's and lama-first's."""
     domain = load_domain(domain_file)
     task = Task(domain, load_problem(task_file, domain))
     if optimal_time > 0:
-        try:
-            plan = PLANNERS["bfs"](task, time_limit=optimal_time).plan
-        except (PlannerTimeout, NoPlan, TeriyakiError):
-            plan = None
-        if plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid:
-            return task_file, [(a.name, a.args) for a in plan], "bfs"
+        found = _optimal(task, optimal_time)
+        if found is not None:
+            plan, choices = found
+            if validate(task, [Step(a.name, a.args) for a in plan]).valid:
+                named = None if choices is None else [[(a.name, a.args) for a in c] for c in choices]
+                return task_file, [(a.name, a.args) for a in plan], "bfs", named
     best, used = None, ""
     teachers = ["ff"] + (["fd"] if fast_downward_driver() is not None else [])
     for name in teachers:
@@ -63,7 +68,19 @@ def _solve(domain_file: str, task_file: str, teacher_time: float,
         if plan is not None and validate(task, [Step(a.name, a.args) for a in plan]).valid:
             if best is None or _cost(task, plan) < _cost(task, best):
                 best, used = plan, name
-    return task_file, None if best is None else [(a.name, a.args) for a in best], used
+    return task_file, None if best is None else [(a.name, a.args) for a in best], used, None
+
+
+def _optimal(task: Task, seconds: float) -> tuple[list, list | None] | None:
+    """(optimal plan, every optimal action per step or None) within `seconds`, or None."""
+    try:
+        if task.metric and len({a.cost for a in task.actions}) > 1:  # step counts are not costs here
+            plan = PLANNERS["bfs"](task, time_limit=seconds).plan
+            return None if plan is None else (plan, None)
+        found = optimal_actions(task, time_limit=seconds)
+    except (PlannerTimeout, NoPlan, TeriyakiError):
+        return None
+    return found
 
 
 def _cost(task: Task, plan: list) -> tuple[float, int]:
@@ -80,12 +97,12 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
     domain = load_domain(cfg.domain)
     tasks = {str(f): Task(domain, load_problem(f, domain)) for f in cfg.tasks}  # bad input fails here, first
     with _StopFlag() as stop:  # from here on SIGTERM / Ctrl-C end the run with a readable DK
-        pairs, teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
+        pairs, labels, teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
         if not pairs and not stop.set:
             raise TeriyakiError(f"{cfg.domain}: no training task was solved by the teacher within "
                                 f"{cfg.teacher_time} s")
         net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
-        samples = samples_of(pairs, net.vocab, cfg.max_actions, cfg.seed)
+        samples = samples_of(pairs, net.vocab, cfg.max_actions, cfg.seed, labels)
         meta = {"tag": domain.name.upper(), "domain_name": domain.name, "train_tasks": len(cfg.tasks),
                 "solved_tasks": len(pairs), "teachers": teachers, "samples": len(samples), "seed": cfg.seed,
                 "teacher_seconds": round(time.perf_counter() - t0, 1)}
@@ -95,25 +112,28 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
 
 
 def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: bool,
-           deadline: float) -> tuple[list[Pair], dict]:
-    """Teacher plans for the tasks, in order, until `deadline` (floortile's teachers alone would otherwise
-    spend the whole budget and leave an untrained DK)."""
-    pairs, teachers = [], {}
+           deadline: float) -> tuple[list[Pair], list[LabelledPlan], dict]:
+    """Teacher plans (and their labels) for the tasks, in order, until `deadline` (floortile's teachers alone would
+    otherwise spend the whole budget and leave an untrained DK)."""
+    pairs, labels, teachers = [], [], {}
     with ProcessPoolExecutor(max_workers=max(1, cfg.workers)) as pool:
         jobs = [pool.submit(_solve, str(cfg.domain), f, cfg.teacher_time, cfg.optimal_time) for f in tasks]
         for job in tqdm(jobs, desc="teacher", disable=not progress, file=sys.stderr):
             try:
                 if stop.set:
                     raise TeacherTimeout
-                f, plan, used = job.result(timeout=max(0.0, deadline - time.perf_counter()))
+                f, plan, used, choices = job.result(timeout=max(0.0, deadline - time.perf_counter()))
             except TeacherTimeout:
                 pool.shutdown(wait=True, cancel_futures=True)
                 break
             if plan is not None:
                 task = tasks[f]
-                pairs.append(Pair(Path(f).stem, task, [task.find_action(n, a) for n, a in plan]))
+                actions = [task.find_action(n, a) for n, a in plan]
+                pairs.append(Pair(Path(f).stem, task, actions))
+                labels.append(LabelledPlan(actions, None if choices is None else
+                                           [[task.find_action(n, a) for n, a in c] for c in choices]))
                 teachers[used] = teachers.get(used, 0) + 1
-    return pairs, teachers
+    return pairs, labels, teachers
 
 
 def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: _StopFlag, progress: bool,
