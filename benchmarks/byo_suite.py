@@ -150,6 +150,7 @@ def main() -> None:
     ap.add_argument("kind", choices=["learn", "plan", "table"])
     ap.add_argument("--domains", default=",".join(DOMAINS))
     ap.add_argument("--limit", type=float, default=60.0)
+    ap.add_argument("--rerun", action="store_true", help="re-run what rows of another commit measured")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     if args.kind == "table":
@@ -159,14 +160,16 @@ def main() -> None:
         return
     domains = args.domains.split(",")
     if args.kind == "learn":
-        done = {r["domain"] for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)}
+        done = {r["domain"] for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)
+                if not args.rerun or r.get("commit") == head_commit()}
         for d in domains:
             if d not in done:
                 row = learn(d)
                 _append(OUT / "learn.jsonl", [row])
                 print(json.dumps(row), file=sys.stderr, flush=True)
         return
-    done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)}
+    done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
+            if not args.rerun or r.get("commit") == head_commit()}
     for d in domains:
         if not (MODELS / d / "learn.dk").exists():
             print(f"{d}: no model in {MODELS / d} (run the learn step first)", file=sys.stderr)
