@@ -112,6 +112,8 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
             texts += WalkGenerator(cfg.domain, example, settings).generate(k, cfg.seed)
         texts = list(dict.fromkeys(texts))  # two examples alike may give one task twice
         random.Random(cfg.seed).shuffle(texts)  # sizes mixed in both splits
+    for split in ("train", "test"):  # tasks of other settings go (simulate --problems reads the whole folder)
+        shutil.rmtree(cfg.out / "tasks" / split, ignore_errors=True)
     width = len(str(n))
     every = max(1, len(texts) // cfg.held_out) if cfg.held_out else 0  # held-out tasks spread over the walks
     held = set(range(every - 1, len(texts), every)[:cfg.held_out]) if every else set()
@@ -160,7 +162,8 @@ def _evaluate(cfg: PipelineConfig, test: list[Path], progress: bool) -> list[dic
     if rows_file.exists() and (cfg.out / "learn.json").stat().st_mtime <= rows_file.stat().st_mtime:
         for line in rows_file.read_text().splitlines():
             row = json.loads(line)
-            rows[row["task"]] = row
+            if row.get("eval_time") == cfg.eval_time:
+                rows[row["task"]] = row
     else:
         rows_file.unlink(missing_ok=True)  # rows of an older model
     todo = [("held-out", p) for p in test] + [("example", p) for p in cfg.examples]
@@ -172,7 +175,7 @@ def _evaluate(cfg: PipelineConfig, test: list[Path], progress: bool) -> list[dic
         r = plan_task(cfg.out / DK, cfg.domain, path, plans, time_limit=cfg.eval_time)
         row = {"task": str(path), "kind": kind, "solved": r.solved, "cost": r.cost, "steps": r.steps,
                "policy_alone": r.greedy, "seconds": round(r.seconds, 3), "first_action_s": r.first_action_s,
-               "stop_reason": r.stop_reason}
+               "stop_reason": r.stop_reason, "eval_time": cfg.eval_time}
         rows[row["task"]] = row
         with rows_file.open("a") as f:
             f.write(json.dumps(row) + "\n")

@@ -150,7 +150,8 @@ def parse_range(text: str, what: str) -> tuple[int, int]:
 class WalkGenerator:
     """`generate(n, seed)` -> n distinct problem texts from random walks over `example`'s task."""
 
-    def __init__(self, domain_file: str | Path, example_file: str | Path, settings: WalkSettings = WalkSettings()):
+    def __init__(self, domain_file: str | Path, example_file: str | Path,
+                 settings: WalkSettings = WalkSettings()) -> None:
         domain = load_domain(domain_file)
         task = Task(domain, load_problem(example_file, domain))
         counts = dict(settings.objects)
