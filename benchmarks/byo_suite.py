@@ -116,8 +116,8 @@ def table() -> str:
     learned = {r["domain"]: r for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)}
     rows = load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
     lines = ["| domain | example | learn (s) | tasks | ours solved | lama solved | ours policy alone | "
-             "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected | commits (learn; plans) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in DOMAINS:
         mine = [r for r in rows if r["task"].split("/")[0] == d]
         if d not in learned and not mine:
@@ -137,7 +137,8 @@ def table() -> str:
                      f"{len(names)} | {sum(o.get('solved', False) for o in ours)} | "
                      f"{sum(la.get('solved', False) for la in lama)} | "
                      f"{sum(bool(o.get('policy_alone')) for o in ours if o.get('solved'))} | {cheaper}/{len(both)} | "
-                     f"{_median(first_o)} / {_median(first_l)} | {rejected} |")
+                     f"{_median(first_o)} / {_median(first_l)} | {rejected} | {lr.get('commit', '')}; "
+                     f"{', '.join(sorted({r.get('commit') or '?' for r in mine}))} |")
     return "\n".join(lines) + "\n"
 
 
