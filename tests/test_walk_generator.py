@@ -158,11 +158,15 @@ def _one_true(task: Task, state: int, pred: str, position: int) -> bool:
 
 
 @pytest.mark.parametrize("domain, example, settings, counts", [
-    (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(scale=3), {"ball": 6, "gripper": 6, "room": 6}),
+    (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(scale=3), {"ball": 6, "gripper": 2, "room": 2}),  # what the goal is about
+    (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(objects=(("room", 4), ("gripper", 3))),
+     {"ball": 2, "gripper": 3, "room": 4}),
     (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(objects=(("ball", 5),)), {"ball": 5, "gripper": 2, "room": 2}),
     (GRIPPER, GRIPPER_EXAMPLE, WalkSettings(objects=(("ball", 1),)), {"ball": 1, "gripper": 2, "room": 2}),
-    (HAULING, HAULING_EXAMPLE, WalkSettings(scale=2), {"place": 6, "truck": 2, "parcel": 4}),
-], ids=["gripper-x3", "gripper-5-balls", "gripper-1-ball", "hauling-x2"])
+    (HAULING, HAULING_EXAMPLE, WalkSettings(scale=2), {"place": 3, "truck": 1, "parcel": 4}),
+    (HAULING, HAULING_EXAMPLE, WalkSettings(objects=(("place", 6), ("truck", 2))),
+     {"place": 6, "truck": 2, "parcel": 2}),
+], ids=["gripper-x3", "gripper-rooms-grippers", "gripper-5-balls", "gripper-1-ball", "hauling-x2", "hauling-places"])
 def test_resized_examples_keep_states_sound_and_tasks_solvable(tmp_path: Path, domain: str, example: str,
                                                                 settings: WalkSettings, counts: dict) -> None:
     d, e = _files(tmp_path, domain, example)

@@ -34,7 +34,8 @@ MAX_TRIES_PER_TASK = 50  # walks per wanted task before giving up (duplicates, g
 @dataclass(frozen=True)
 class WalkSettings:
     """Walk lengths (inclusive ranges, in actions), the goal's size (None: the example's) and the objects: `scale`
-    multiplies the example's count of every type, `objects` sets a type's count (see `resized`)."""
+    multiplies the example's count of the kinds its goal is about (`_goal_kinds`), `objects` sets a kind's count
+    (see `resized`)."""
 
     init_steps: tuple[int, int] = (0, 30)
     goal_steps: tuple[int, int] = (3, 40)
@@ -78,6 +79,16 @@ def resized(task: Task, counts: dict[str, int], rng: random.Random) -> ProblemMo
             functions |= {(f[0], *(clone if x == source else x for x in f[1:])): v
                           for f, v in problem.functions.items() if source in f[1:]}
     return replace(problem, objects=objects, init=frozenset(init), functions=functions)
+
+
+def _goal_kinds(task: Task) -> dict[str, list[str]]:
+    """The kinds a task grows in: the narrowest kinds (those holding no other kind) of the objects its goal is
+    about, the first arguments of its goal atoms (gripper: balls, not rooms or grippers; logistics: packages;
+    blocksworld: blocks). Measured: scaling every kind of gripper (4 rooms, 4 grippers) taught a worse policy."""
+    about = {c.args[0] for c in conjuncts(task.problem.goal) if isinstance(c, Atom) and c.args}
+    kinds = _kinds(task)
+    leaves = {k: v for k, v in kinds.items() if not any(set(w) < set(v) for w in kinds.values())}
+    return {k: v for k, v in leaves.items() if about & set(v)}
 
 
 def _kinds(task: Task) -> dict[str, list[str]]:
@@ -155,10 +166,8 @@ class WalkGenerator:
         domain = load_domain(domain_file)
         task = Task(domain, load_problem(example_file, domain))
         counts = dict(settings.objects)
-        if settings.scale != 1.0:  # every kind that does not contain another (untyped: ball, gripper, room)
-            kinds = _kinds(task)
-            leaves = {k: v for k, v in kinds.items() if not any(set(w) < set(v) for w in kinds.values())}
-            counts = {k: max(1, round(settings.scale * len(v))) for k, v in leaves.items()} | counts
+        if settings.scale != 1.0:
+            counts = {k: max(1, round(settings.scale * len(v))) for k, v in _goal_kinds(task).items()} | counts
         if counts:
             task = Task(domain, resized(task, counts, random.Random(0)))
         self.task = task
