@@ -91,6 +91,14 @@ def test_either_types_in_every_typed_list(tmp_path: Path) -> None:
     check(tmp_path, EITHER_DOMAIN, EITHER_PROBLEM, "(load c x a)\n", True, 1)
     assert validate(task, parse_plan("(load c a a)\n")).failure.kind == "type"
     assert {a.args[1] for a in task.actions} == {"p1", "x"}  # t1 is nowhere: `at` is static, so it never loads
+    from teriyaki.model.relational.graph import TaskGraphs, Vocabulary
+
+    vocab = Vocabulary.of_domain(load_domain_text(EITHER_DOMAIN))  # the model's vocabulary: domain types only
+    d = load_domain_text(EITHER_DOMAIN)
+    other = Task(d, load_problem_text(EITHER_PROBLEM.replace("c - cargo", "c - cargo y - (either cargo place)"), d))
+    vocab.check_domain(other.domain, "p")  # a union only the problem names does not make it another domain
+    graphs = TaskGraphs(vocab, other)
+    assert graphs.types[graphs.obj_index["y"]] == vocab.type_index["object"]  # y starts as an object
 
 
 OBJECT_DOMAIN = """(define (domain stack) (:requirements :typing)

@@ -70,9 +70,15 @@ class Vocabulary:
                 missing = sorted(set(theirs.items()) - set(mine.items()))
                 raise TeriyakiError(f"{where}: model was trained on domain {self.domain_name!r}, whose {what} "
                                     f"differ from domain {domain.name!r} (e.g. {missing[:3]})")
-        unknown = sorted(set(other.types) - set(self.types))
+        unknown = sorted(t for t in set(other.types) - set(self.types) if not t.startswith("(either"))
         if unknown:
             raise TeriyakiError(f"{where}: model does not know the types {unknown} of domain {domain.name!r}")
+
+
+def _known(typ: str, vocab: Vocabulary) -> str:
+    """An object's type as the model knows it: an `(either a b)` union a problem declares (the reader registers
+    it as a type of its own) starts as `object`, like any object whose kind the union does not decide."""
+    return "object" if typ.startswith("(either") and typ not in vocab.type_index else typ
 
 
 @dataclass
@@ -101,7 +107,7 @@ class TaskGraphs:
         names = list(task.objects)
         self.obj_index = {o: i for i, o in enumerate(names)}
         try:
-            self.types = np.array([vocab.type_index[task.objects[o]] for o in names], dtype=np.int64)
+            self.types = np.array([vocab.type_index[_known(task.objects[o], vocab)] for o in names], dtype=np.int64)
         except KeyError as e:
             raise TeriyakiError(f"{task.problem.file}: object type {e.args[0]} unknown to the model") from None
         self._atom_args: dict[int, tuple[str, tuple[int, ...]]] = {}
