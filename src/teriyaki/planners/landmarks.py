@@ -29,7 +29,7 @@ from __future__ import annotations
 import time
 from collections import deque
 
-from ..pddl import Task
+from ..pddl import Task, atom_ids
 from .relaxation import relaxed_task
 
 
@@ -45,22 +45,24 @@ class LandmarkCount:
         self.goal = sum(1 << g for g in set(rt.goal))
         self.landmarks = _zhu_givan(init, rt.pre_lists, rt.adds, self.goal, time.perf_counter() + seconds)
         self.offset = rt.size
-        self.disjunctive, disjunctive_before = _disjunctive(task, rt, self.landmarks, init)
+        # the operators that add a landmark false initially, found with sets (masks the size of the task, built
+        # for each of psr-large's million operators, would take minutes), each with its landmark facts added
+        lm, true = set(atom_ids(self.landmarks)), set(atom_ids(init))
+        firsts = [(i, [p for p in adds if p in lm and p not in true]) for i, adds in enumerate(rt.adds)]
+        firsts = [(i, added) for i, added in firsts if added]
+        self.disjunctive, disjunctive_before = _disjunctive(task, rt, firsts, lm, true)
         self.all = self.landmarks | ((1 << len(self.disjunctive)) - 1) << self.offset
         # Necessary orders (A before B where A is a precondition of every achiever of B): A, accepted but false
         # now, is needed again while some B it comes before is still to reach (parking: a curb cleared before a
         # car can come to it). landmark -> the fact landmarks it must come before.
-        self.before = _necessary_orders(self.landmarks, init, rt.pre_lists, rt.adds)
+        self.before = _necessary_orders(rt.pre_lists, firsts, lm)
         self.before.update({self.offset + k: b for k, b in enumerate(disjunctive_before)})
-        wanted = self.landmarks
-        for m in self.disjunctive:
-            wanted |= m
-        # action id -> (facts an effect needs, landmark facts it adds), for the effects that add one at all
+        # action id -> (facts an effect needs, fact landmarks it adds), for the effects that add one at all
         self.achievers: dict[int, list[tuple[int, int]]] = {}
-        for pre, adds, owner in zip(rt.pre_lists, rt.adds, rt.owner):
-            added = wanted & sum(1 << p for p in set(adds))
-            if added and owner >= 0:
-                self.achievers.setdefault(owner, []).append((sum(1 << q for q in pre), added))
+        for i, adds in enumerate(rt.adds):
+            added = [p for p in adds if p in lm]
+            if added and rt.owner[i] >= 0:
+                self.achievers.setdefault(rt.owner[i], []).append((_mask(rt.pre_lists[i]), _mask(added)))
 
     def accepted(self, parent: int | None, state: int) -> int:
         """The landmarks accepted in `state` reached from a state with `parent` accepted (None: the start)."""
@@ -92,8 +94,8 @@ class LandmarkCount:
         return missing | again
 
     def preferred(self, accepted: int, state: int, action_ids: list[int]) -> set[int]:
-        """The ids among `action_ids` (applicable in `state`) with an effect that fires now and adds a landmark
-        fact (or a fact of a disjunctive landmark) not yet accepted or needed again."""
+        """The ids among `action_ids` (applicable in `state`) with an effect that fires now and adds a fact
+        landmark not yet accepted or needed again (not the facts of disjunctive ones: measured, see the top)."""
         facts = self.relaxed.extend(state)
         future = self._future(accepted, facts)
         wanted = future & ((1 << self.offset) - 1)
@@ -110,52 +112,54 @@ class LandmarkCount:
 MAX_DISJUNCTIVE = 4  # facts in a disjunctive landmark at most (FD's lm_rhw: fewer than 5)
 
 
-def _disjunctive(task: Task, rt: object, landmarks: int, init: int) -> tuple[list[int], list[int]]:
+def _disjunctive(task: Task, rt: object, firsts: list[tuple[int, list[int]]], lm: set[int],
+                 true: set[int]) -> tuple[list[int], list[int]]:
     """Disjunctive landmarks from the fact landmarks' achievers (Richter, Helmert & Westphal 2008): where every
-    achiever of a landmark B needs some fact of predicate P, one of those facts must be reached first. Returns
-    the disjunctions (fact bit sets of 2..MAX_DISJUNCTIVE facts, none true initially, none holding a fact
-    landmark) and, for each, the fact landmarks it comes before."""
-    n = rt.n
-    pred = [a[0] for a in task.atoms] + ["not " + a[0] for a in task.atoms]
+    achiever of a landmark B needs some fact of predicate P, one of those facts must be reached first. `firsts`:
+    (operator, the landmarks false initially it adds). Returns the disjunctions (fact bit sets of
+    2..MAX_DISJUNCTIVE facts, none true initially, none a fact landmark) and, for each, the landmarks it comes
+    before."""
+    pred = [a[0] for a in task.atoms] + ["not " + a[0] for a in task.atoms]  # fact id -> its predicate
     achievers: dict[int, list[list[int]]] = {}
-    for pre, adds in zip(rt.pre_lists, rt.adds):
-        for b in adds:
-            if landmarks >> b & 1 and not init >> b & 1:
-                achievers.setdefault(b, []).append(pre)
+    for op, added in firsts:
+        for b in added:
+            achievers.setdefault(b, []).append(rt.pre_lists[op])
     found: dict[int, int] = {}  # disjunction -> the landmarks it comes before
     for b, pres in achievers.items():
-        by_pred = [{} for _ in pres]
-        for groups, pre in zip(by_pred, pres):
+        by_pred: list[dict[str, set[int]]] = []
+        for pre in pres:
+            groups: dict[str, set[int]] = {}
             for q in pre:
-                groups.setdefault(pred[q if q < n else q], 0)
-                groups[pred[q if q < n else q]] |= 1 << q
-        common = set(by_pred[0]).intersection(*by_pred[1:])
-        for p in common:
-            m = 0
-            for groups in by_pred:
-                m |= groups[p]
-            if 2 <= m.bit_count() <= MAX_DISJUNCTIVE and not m & init and not m & landmarks:
+                groups.setdefault(pred[q], set()).add(q)
+            by_pred.append(groups)
+        for p in set(by_pred[0]).intersection(*by_pred[1:]):
+            facts = set().union(*(groups[p] for groups in by_pred))
+            if 2 <= len(facts) <= MAX_DISJUNCTIVE and not facts & true and not facts & lm:
+                m = _mask(facts)
                 found[m] = found.get(m, 0) | (1 << b)
     return list(found), list(found.values())
 
 
-def _necessary_orders(landmarks: int, init: int, pre_lists: list[list[int]], adds: list[list[int]]) -> dict[int, int]:
+def _necessary_orders(pre_lists: list[list[int]], firsts: list[tuple[int, list[int]]],
+                      lm: set[int]) -> dict[int, int]:
     """landmark A -> the landmarks B (false initially) that A is a precondition of every achiever of."""
-    common: dict[int, int] = {}
-    for pre, added in zip(pre_lists, adds):
-        need = landmarks & sum(1 << q for q in set(pre))
+    common: dict[int, set[int]] = {}
+    for op, added in firsts:
+        need = lm.intersection(pre_lists[op])
         for b in added:
-            if landmarks >> b & 1 and not init >> b & 1:
-                common[b] = common.get(b, need) & need
+            common[b] = common[b] & need if b in common else set(need)
     before: dict[int, int] = {}
     for b, need in common.items():
-        need &= ~(1 << b)
-        while need:
-            low = need & -need
-            a = low.bit_length() - 1
+        for a in need - {b}:
             before[a] = before.get(a, 0) | (1 << b)
-            need ^= low
     return before
+
+
+def _mask(facts: object) -> int:
+    out = 0
+    for f in facts:
+        out |= 1 << f
+    return out
 
 
 def _zhu_givan(init: int, pre_lists: list[list[int]], adds: list[list[int]], goal: int, deadline: float) -> int:
