@@ -36,7 +36,7 @@ from .landmarks import LandmarkCount
 from .relaxed import INF
 
 LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl_suite.md)
-LM_PREFERRED = True  # and the landmark count's preferred operators beside FF's, as lama-first
+LM_PREFERRED = True  # the landmark count's preferred operators beside FF's (lama-first's are off; parking needs them)
 
 
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None, boost: int = 1000,
