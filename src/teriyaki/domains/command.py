@@ -14,6 +14,7 @@ import tempfile
 from pathlib import Path
 
 from ..pddl import PDDLError, TeriyakiError, load_domain, load_problem_text
+from .family import distinct_texts
 
 COMMAND_TIMEOUT = 60.0  # seconds per problem
 MAX_TRIES_PER_TASK = 20
@@ -29,21 +30,13 @@ class CommandGenerator:
         self.template, self.sizes = template, sizes
 
     def generate(self, n: int, seed: int) -> list[str]:
-        out: list[str] = []
-        seen: set[str] = set()
-        k = 0
-        while len(out) < n:
-            for _ in range(MAX_TRIES_PER_TASK):
-                text, key = self._run(seed + k, self.sizes[k % len(self.sizes)])
-                k += 1
-                if key not in seen:
-                    seen.add(key)
-                    out.append(text)
-                    break
-            else:
-                raise TeriyakiError(f"--generator-cmd {self.template!r}: {MAX_TRIES_PER_TASK} runs in a row printed "
-                                    f"no new problem after {len(out)} of {n}")
-        return out
+        def draw(k: int, found: int) -> tuple[str, str]:
+            text, key = self._run(seed + k, self.sizes[k % len(self.sizes)])
+            return key, text
+
+        return distinct_texts(n, draw, MAX_TRIES_PER_TASK, lambda found: (
+            f"--generator-cmd {self.template!r}: {MAX_TRIES_PER_TASK} runs in a row printed no new problem after "
+            f"{found} of {n}"))
 
     def _run(self, seed: int, size: str) -> tuple[str, str]:
         """(problem text, canonical key: its objects, initial facts and goal, whatever its name and layout)."""

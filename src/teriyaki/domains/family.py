@@ -40,6 +40,27 @@ BUILTIN_FAMILIES: dict[str, Family] = {
 }
 
 
+def distinct_texts(n: int, draw: Callable[[int, int], tuple[str, str] | None], tries: int,
+                   stuck: Callable[[int], str]) -> list[str]:
+    """`n` texts with distinct keys: `draw(k, found)` -> (key, text) or None for k = 0, 1, ... (`found`: how many
+    are kept so far); after `tries` draws in a row give nothing new, TeriyakiError(stuck(found)). Deterministic and
+    prefix-stable where `draw` is."""
+    out: list[str] = []
+    seen: set[str] = set()
+    k = 0
+    while len(out) < n:
+        for _ in range(tries):
+            made = draw(k, len(out))
+            k += 1
+            if made is not None and made[0] not in seen:
+                seen.add(made[0])
+                out.append(made[1])
+                break
+        else:
+            raise TeriyakiError(stuck(len(out)))
+    return out
+
+
 def load_generator(spec: str) -> Generator:
     """`file.py:function` or `package.module:function` -> the function (one-line error otherwise)."""
     where, sep, name = spec.rpartition(":")

@@ -27,6 +27,7 @@ from pathlib import Path
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
 from ..pddl.grounding import conjuncts
 from ..pddl.lifted import Atom, ProblemModel
+from .family import distinct_texts
 
 MAX_TRIES_PER_TASK = 50  # walks per wanted task before giving up (duplicates, goals already true)
 
@@ -188,26 +189,11 @@ class WalkGenerator:
         self._head = _problem_head(task)
 
     def generate(self, n: int, seed: int) -> list[str]:
-        out: list[str] = []
-        seen: set[str] = set()
-        draw = 0
-        while len(out) < n:
-            for _ in range(MAX_TRIES_PER_TASK):
-                rng = random.Random(f"{seed}:{draw}")
-                draw += 1
-                made = self._one(rng, len(out) + 1)
-                if made is None:
-                    continue
-                key, text = made
-                if key not in seen:
-                    seen.add(key)
-                    out.append(text)
-                    break
-            else:
-                raise TeriyakiError(f"{self.example}: {MAX_TRIES_PER_TASK} walks in a row gave no new task after "
-                                    f"{len(out)} of {n}: the reachable states are too few (or the walks too short) "
-                                    "for that many distinct tasks; ask for fewer or widen --goal-steps")
-        return out
+        return distinct_texts(n, lambda k, found: self._one(random.Random(f"{seed}:{k}"), found + 1),
+                              MAX_TRIES_PER_TASK, lambda found: (
+                                  f"{self.example}: {MAX_TRIES_PER_TASK} walks in a row gave no new task after "
+                                  f"{found} of {n}: the reachable states are too few (or the walks too short) for "
+                                  "that many distinct tasks; ask for fewer or widen --goal-steps"))
 
     def _one(self, rng: random.Random, number: int) -> tuple[str, str] | None:
         """(canonical key, problem text) of one walk pair, or None where the goal would already hold."""
