@@ -14,10 +14,10 @@ sets over atoms), so a union or an intersection is one C-level operation.
 The heuristic (Richter & Westphal 2010, necessary orders only): a landmark is accepted once it is true in a state on
 the path; h = landmarks not accepted + accepted ones false now that are needed again: goal atoms, and landmarks
 necessarily ordered before one still to reach (A is a precondition of every achiever of B). Its preferred
-operators: the applicable actions with an effect, whose condition holds now, that adds a fact landmark still to
-reach or needed again (lama-first turns lmcount's off; measured here, they solve parking-sat14 p_30_1: no plan in
-60 s -> 4 s; the disjunctive landmarks' achievers are left out: as preferred operators they send childsnack's
-trays round the tables, no plan in 60 s, without them 2.3 s).
+operators (off by default, as in lama-first: `lazy.LM_PREFERRED` says what they gain and cost): the applicable
+actions with an effect, whose condition holds now, that adds a fact landmark still to reach or needed again (the
+disjunctive landmarks' achievers are left out: as preferred operators they send childsnack's trays round the
+tables, no plan in 60 s, without them 2.3 s).
 
 Disjunctive landmarks (RHW's, from the achievers' shared precondition predicates) add what the label propagation
 cannot see where objects are interchangeable: childsnack's "some tray at table 1" (lmcount 10 -> 13 in the initial

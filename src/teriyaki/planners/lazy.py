@@ -36,7 +36,11 @@ from .landmarks import LandmarkCount
 from .relaxed import INF
 
 LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl_suite.md)
-LM_PREFERRED = True  # the landmark count's preferred operators beside FF's (lama-first's are off; parking needs them)
+# The landmark count's preferred operators beside FF's: off, as lama-first. Measured (15 s each): on, they solve
+# parking-sat14 p_30_1 and parking-sat11 pfile10-038 (no plan without) and depot p05 in 1,167 expansions (10,202
+# without), but blocksworld (IPC 2023 medium) p01 and p05 take 17,541 and 21,920 expansions (2,166 and 2,314 without):
+# plan-task's fallback must not lose that.
+LM_PREFERRED = False
 
 
 def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = None, boost: int = 1000,
