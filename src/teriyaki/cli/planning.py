@@ -187,12 +187,9 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 
 def _problem_texts(folder: str | None) -> list[str] | None:
-    if folder is None:
-        return None
-    files = sorted(Path(folder).glob("*.pddl"))
-    if not files:
-        raise TeriyakiError(f"--problems {folder}: no .pddl files there")
-    return [f.read_text() for f in files]
+    from ..pddl.syntax import problem_files, read_text
+
+    return None if folder is None else [read_text(f) for f in problem_files(folder)]
 
 
 def add_report(sub: argparse._SubParsersAction) -> None:
