@@ -146,16 +146,23 @@ def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: 
     order = list(range(len(samples)))
     bar = tqdm(total=total, desc="train", disable=not progress, file=sys.stderr)
 
+    written = -1  # the step at which the DK was last written
+
     def write() -> None:
+        nonlocal written
         net.eval()
         save_dk(cfg.dk, net, {**meta, "epochs": epoch, "steps": step, "train_loss": round(ema, 4),
                               "learn_seconds": round(time.perf_counter() - t0, 1)})
+        written = step
 
-    while samples and epoch < cfg.epochs and not stop.set and time.perf_counter() - t0 < cfg.time_budget:
+    def over() -> bool:  # checked per batch: one epoch on elevators' samples took a minute, past the budget
+        return stop.set or time.perf_counter() - t0 >= cfg.time_budget
+
+    while samples and epoch < cfg.epochs and not over():
         net.train()
         rng.shuffle(order)
         for i in range(0, len(order), cfg.batch_size):
-            if stop.set:
+            if over():
                 break
             for group in opt.param_groups:
                 group["lr"] = cfg.lr * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
@@ -168,7 +175,7 @@ def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: 
             epoch += 1
             write()
     bar.close()
-    if epoch == 0:  # stopped before one whole epoch: still leave a readable DK
+    if written != step:  # stopped within an epoch (or before the first): the DK holds every step taken
         write()
     return epoch, step, round(ema, 4)
 

@@ -1,4 +1,4 @@
-"""The PDDL engine: parsing (via the `pddl` library), grounding, the simulator, plans, validation.
+"""The PDDL engine: reading (our own reader, pddl/read_*.py), grounding, the simulator, plans, validation.
 
 This package is the ground floor: it imports nothing else of teriyaki.
 """

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from .actions import Condition
 from .errors import PDDLError
 from .grounding import GFALSE, GTRUE, Grounder, conjuncts, evaluate
-from .lifted import And, Atom, Axiom, DomainModel, Eq, Formula, Not, Or, Quantified
+from .lifted import And, Atom, DomainModel, Eq, Formula, Not, Or, Quantified
 
 
 def strata(domain: DomainModel) -> dict[str, int]:
@@ -224,8 +224,3 @@ def rule_bodies(parameters: tuple[tuple[str, str], ...], body: Formula) -> list[
                 kept.append(c)
         out.append((tuple(variables), And(tuple(kept)) if len(kept) != 1 else kept[0]))
     return out
-
-
-def axiom_predicates(axioms: tuple[Axiom, ...]) -> set[str]:
-    """The derived predicates of a domain."""
-    return {a.pred for a in axioms}

@@ -15,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import marshal
 import os
-import tempfile
 from pathlib import Path
 
 from .actions import CondEffect, Condition, GroundAction
@@ -83,6 +82,8 @@ def save_grounding(stem: str, atoms: list[tuple[str, ...]], actions: list[Ground
         old = sorted(folder.glob("ground-*.marshal"), key=lambda p: p.stat().st_mtime)
         for p in old[:max(0, len(old) - MAX_FILES + 1)]:
             p.unlink(missing_ok=True)
+        import tempfile  # noqa: PLC0415 (only a cache write needs it: 5 ms of a cold start)
+
         fd, tmp = tempfile.mkstemp(dir=folder, prefix=".ground-")
         with os.fdopen(fd, "wb") as f:
             f.write(data)

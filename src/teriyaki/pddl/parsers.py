@@ -9,7 +9,6 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 from pathlib import Path
 
 
@@ -72,6 +71,8 @@ def domain_cache_put(text: str, model) -> None:
         pass
     groundings, model.grounding_cache = model.grounding_cache, {}
     try:
+        import tempfile  # noqa: PLC0415 (only a cache write needs it: 5 ms of a cold start)
+
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
         with os.fdopen(fd, "wb") as f:
             pickle.dump(model, f, protocol=pickle.HIGHEST_PROTOCOL)

@@ -9,7 +9,6 @@ declared) is said once per domain on stderr, as Fast Downward does.
 
 from __future__ import annotations
 
-import logging
 from pathlib import Path
 
 from .errors import PDDLError, TeriyakiError
@@ -18,7 +17,6 @@ from .parsers import domain_cache_get, domain_cache_put
 from .read_domain import read_domain
 from .read_problem import read_problem
 
-log = logging.getLogger("teriyaki.pddl")
 _warned: set[tuple[str | None, str]] = set()
 
 # ---------------------------------------------------------------- loading
@@ -56,7 +54,9 @@ def load_domain_text(text: str, file: str | Path | None = None) -> DomainModel:
     for w in model.warnings:
         if (file, w) not in _warned:  # once per file and process
             _warned.add((file, w))
-            log.warning("%s: warning: %s", file or "<domain>", w)
+            import logging  # noqa: PLC0415 (6 ms of a cold start otherwise; warnings are rare)
+
+            logging.getLogger("teriyaki.pddl").warning("%s: warning: %s", file or "<domain>", w)
     return model
 
 

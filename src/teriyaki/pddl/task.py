@@ -17,16 +17,17 @@ import gc
 import time
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import NewType
+from typing import TYPE_CHECKING, NewType
 
 from .actions import ActionGrounder, Condition, GroundAction, SuccessorGenerator
-from .axioms import AxiomEvaluator, axiom_predicates
 from .ground_cache import cache_key, load_grounding, save_grounding
 from .grounding import Grounder, StaticIndex, conjuncts, evaluate
 from .init_only import init_only_atoms, init_only_predicates
 from .lifted import ActionSchema, And, Atom, DomainModel, Eq, Formula, Not, ProblemModel, type_members
-from .reachability import ReachableJoin
 from .syntax import load_domain, load_problem
+
+if TYPE_CHECKING:
+    from .axioms import AxiomEvaluator
 
 State = NewType("State", int)
 _SUCCESSOR_CACHE_LIMIT = 2_000_000  # states; ~0.5 GB for joint_bar, whose whole space is ~3e5 states
@@ -40,7 +41,7 @@ class Task:
         self.objects: dict[str, str] = {**domain.constants, **problem.objects}
         self.objects_of_type = _objects_of_type(self.objects, domain.types)
         changed = {e.atom.pred for a in domain.actions.values() for e in a.effects}
-        self.derived_predicates = axiom_predicates(domain.axioms)
+        self.derived_predicates = {a.pred for a in domain.axioms}
         self.static_predicates = set(domain.predicates) - changed - self.derived_predicates
         self.static_facts = {(a.pred, *a.args) for a in problem.init if a.pred in self.static_predicates}
         self.init_only = init_only_atoms(domain, self.static_predicates | self.derived_predicates)
@@ -299,6 +300,8 @@ class _GroundActions:
             self.atoms, self.actions = stored
             self.atom_index: dict[tuple[str, ...], int] = {a: i for i, a in enumerate(self.atoms)}
         else:
+            from .reachability import ReachableJoin  # noqa: PLC0415 (a cold start on a cached grounding skips it)
+
             t0 = time.perf_counter()
             self.atoms, self.atom_index, self.actions = [], {}, []
             join = StaticIndex(task.static_facts | task.init_only_facts) if task.init_only_facts else None
@@ -315,6 +318,8 @@ class _GroundActions:
                 save_grounding(stem, self.atoms, self.actions, time.perf_counter() - t0)
         self.axioms = None
         if axioms:  # rules over the same atom table (derived atoms are fluents like the others)
+            from .axioms import AxiomEvaluator  # noqa: PLC0415 (only domains with derived predicates need it)
+
             grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id)
             self.axioms = AxiomEvaluator(task.domain, grounder, self.atom_id, list(self.atoms))
         self.action_index = {(a.name, a.args): a for a in self.actions}
