@@ -166,19 +166,23 @@ def test_message_kernel_checks_its_indices() -> None:
 
 
 @pytest.mark.parametrize("domain", ["blocksworld", "childsnack", "spanner"])
-def test_choose_is_the_argmax_over_unvisited_successors(domain: str) -> None:
+def test_choose_is_the_argmax_over_open_successors(domain: str) -> None:
     """`choose` scores every applicable action but applies only as many as it needs: the argmax over the actions
-    whose successor is unvisited (the greedy step as it was written before)."""
+    whose successor is unvisited and not a relaxed dead end (the greedy step as it was written before, which the
+    relaxed dead-end test narrows: spanner's random states have successors that walk past a needed spanner)."""
     task = ipc_task(domain)
     net, _ = load_numpy_relational(DK / f"{domain}.dk")
     planner = RelationalPlanner(net)
     graphs = planner.graphs(task)
+    h = planner.relaxed(task)
     rng = np.random.default_rng(5)
+    dead = 0
     for s in random_states(task, 10, seed=5):
         actions = task.applicable_actions(s)
         successors = [task.apply(s, a) for a in actions]
         visited = {s, *(t for t in successors if rng.random() < 0.6)}
-        options = [a for a, t in zip(actions, successors) if t not in visited]
+        dead += sum(1 for t in successors if t not in visited and h(t) == float("inf"))
+        options = [a for a, t in zip(actions, successors) if t not in visited and h(t) != float("inf")]
         got = planner.choose(graphs, s, visited)
         if not options:
             assert got is None
@@ -189,6 +193,10 @@ def test_choose_is_the_argmax_over_unvisited_successors(domain: str) -> None:
         assert got in options and scores[options.index(got)] >= scores.max() - 1e-5
     assert planner.choose(graphs, task.init, {task.init, *(task.apply(task.init, a)
                                                             for a in task.applicable_actions(task.init))}) is None
+    planner.relaxed_dead_ends = False  # without the test, the same as before: any unvisited successor
+    assert planner.relaxed(task) is None
+    if domain == "spanner":
+        assert dead > 0  # the case the test is for occurred
 
 
 def test_large_action_sets_group_as_the_loop_does() -> None:

@@ -171,7 +171,7 @@ def test_resized_examples_keep_states_sound_and_tasks_solvable(tmp_path: Path, d
                                                                 settings: WalkSettings, counts: dict) -> None:
     d, e = _files(tmp_path, domain, example)
     model = load_domain_text(domain)
-    for text in WalkGenerator(d, e, settings).generate(12, seed=3):
+    for text in WalkGenerator(d, e, settings).generate(10, seed=3):  # 1 ball: 12 distinct tasks in all
         task = Task(model, load_problem_text(text, model))
         kinds = {}
         for typ in task.problem.objects.values():

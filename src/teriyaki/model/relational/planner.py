@@ -13,7 +13,7 @@ import contextlib
 import heapq
 import itertools
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -141,12 +141,14 @@ class RelationalStream(PlanStream):
         return now + (now - since) / PACE_STEPS * h < deadline
 
 
-def _open(state: int, visited: set[int], test: StateEquation | None) -> bool:
-    """Whether the greedy policy may go to `state`: not visited, and not proven a dead end (a proven one joins
-    `visited`, so it is tested once)."""
+def _open(state: int, visited: set[int], test: StateEquation | None, relaxed: Callable[[int], float] | None) -> bool:
+    """Whether the greedy policy may go to `state`: not visited, and not proven a dead end, by the relaxation
+    (the goal unreachable even without deletes: on woodworking-sat11 p05 a model learned from p10 reached such a
+    state within 30 steps and walked 410 more) or by the state equation (a proven one joins `visited`, so it is
+    tested once)."""
     if state in visited:
         return False
-    if test is not None and test.dead_end(state):
+    if (relaxed is not None and relaxed(state) == float("inf")) or (test is not None and test.dead_end(state)):
         visited.add(state)
         return False
     return True
@@ -188,6 +190,9 @@ class RelationalPlanner(Planner):
         # True: `choose` skips successors that the state equation proves dead ends (planners.deadends), in tasks
         # with resources to run out of and at most DEAD_END_MAX_ACTIONS ground actions (an LP per step)
         self.dead_ends = False
+        # True: the greedy policy skips successors from which FF's relaxed plan does not exist (a sound dead-end
+        # test, one compiled FF evaluation per step)
+        self.relaxed_dead_ends = True
         self._graphs: dict[int, TaskGraphs] = {}
         self._dead_end_tests: dict[int, tuple[Task, object]] = {}
 
@@ -237,14 +242,23 @@ class RelationalPlanner(Planner):
         if not actions:
             return None
         scores = np.asarray(self.action_scores(graphs, state, actions), dtype=np.float32)
-        test = self.dead_end_test(task)
+        test, relaxed = self.dead_end_test(task), self.relaxed(task)
         best = int(scores.argmax())
-        if _open(task.apply(state, actions[best]), visited, test):
+        if _open(task.apply(state, actions[best]), visited, test, relaxed):
             return actions[best]
         for i in np.argsort(-scores, kind="stable"):  # ties: the earlier action, as argmax over a filtered list
-            if _open(task.apply(state, actions[i]), visited, test):
+            if _open(task.apply(state, actions[i]), visited, test, relaxed):
                 return actions[i]
         return None
+
+    def relaxed(self, task: Task) -> Callable[[int], float] | None:
+        """FF's heuristic for `task` (the compiled kernel the fallback reuses, built once), or None where the
+        relaxed dead-end test is off."""
+        if not self.relaxed_dead_ends:
+            return None
+        from ...planners.compiled_ff import make_ff  # noqa: PLC0415
+
+        return make_ff(task)
 
     def dead_end_test(self, task: Task) -> StateEquation | None:
         """The state equation's dead-end test for `task` (a `StateEquation`), or None where it is off or does not
