@@ -5,6 +5,7 @@ plan. Resumable; rows name their commit.
 
     python benchmarks/byo_suite.py learn [--domains a,b]     # reports/byo_suite/learn.jsonl, models in /tmp/byo
     python benchmarks/byo_suite.py plan  [--domains a,b]     # reports/byo_suite/plan.jsonl
+    python benchmarks/byo_suite.py spem  [--domains a,b]     # reports/byo_suite/spem.jsonl: 200 disturbed episodes
     python benchmarks/byo_suite.py table                     # the generated part of docs/byo_domain.md
 
 The models are not committed (each domain's is rebuilt from the domain and its example by the learn step, whose
@@ -32,6 +33,7 @@ DOC = ROOT / "docs" / "byo_domain.md"
 DOMAINS = ["gripper", "zenotravel", "driverlog", "depot", "logistics00", "elevators-sat11-strips",
            "scanalyzer-sat11-strips", "woodworking-sat11-strips", "barman-sat11-strips", "parking-sat11-strips"]
 LEARN_BUDGET = 900.0  # seconds: the issue's 15 minutes per domain on this CPU
+SPEM_EPISODES = 200  # disturbed episodes per domain (the issue's target)
 TERIYAKI = [sys.executable, "-m", "teriyaki.cli"]
 
 
@@ -102,6 +104,25 @@ def plan(domain: str, problem: Path, limit: float) -> list[dict]:
     return rows
 
 
+def spem(domain: str, episodes: int = SPEM_EPISODES) -> dict:
+    """SPEM on the pipeline's model folder, on its held-out generated tasks, with the domain's own disturbances
+    (someone else's applicable action; a new goal from a walk): inapplicable actions dispatched must be 0."""
+    out = MODELS / domain
+    cmd = [*TERIYAKI, "simulate", "--domain", str(out / "domain.pddl"), "--problems", str(out / "tasks" / "test"),
+           "--model", str(out / "model"), "--episodes", str(episodes), "--disturbance-rate", "0.1",
+           "--goal-change-rate", "0.02", "--quiet"]
+    code, text, seconds = run_child(cmd, 3600)
+    row = {"domain": domain, "exit": code, "seconds": round(seconds, 1),
+           "command": " ".join(["teriyaki", *cmd[3:]])}
+    if code == 0:
+        summary = json.loads(next(line for line in reversed(text.splitlines()) if line.startswith("{")))
+        row.update({k: summary.get(k) for k in ("episodes", "inapplicable_dispatched", "success_pct", "disturbances",
+                                                 "replans_mean")})
+    else:
+        row["error"] = (text.strip().splitlines() or [f"exit {code}"])[-1][-300:]
+    return row
+
+
 def _append(path: Path, rows: list[dict]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     commit = head_commit()
@@ -114,10 +135,12 @@ def table() -> str:
     """The per-domain table: coverage, cost and time to the first plan, ours (plan-task on the pipeline's model)
     vs lama-first, both at 60 s; VAL's verdict on every plan."""
     learned = {r["domain"]: r for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)}
+    simulated = {r["domain"]: r for r in load_results(OUT / "spem.jsonl", key=("domain",), newest=True)}
     rows = load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
     lines = ["| domain | example | learn (s) | tasks | ours solved | lama solved | ours policy alone | "
-             "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected | commits (learn; plans) |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected | SPEM: episodes, reached, "
+             "inapplicable | commits (learn; plans; SPEM) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in DOMAINS:
         mine = [r for r in rows if r["task"].split("/")[0] == d]
         if d not in learned and not mine:
@@ -132,13 +155,15 @@ def table() -> str:
         first_o = [o.get("first_plan_s") or o["seconds"] for o in ours if o.get("solved")]
         first_l = [la["seconds"] for la in lama if la.get("solved")]
         rejected = sum(r.get("val") is False for r in mine)
-        lr = learned.get(d, {})
+        lr, sp = learned.get(d, {}), simulated.get(d, {})
+        spem_cell = f"{sp['episodes']}, {sp['success_pct']:g} %, {sp['inapplicable_dispatched']}" \
+            if sp.get("episodes") else sp.get("error", "-")
         lines.append(f"| {d} | {lr.get('example', '')} | {lr.get('learning_seconds', lr.get('error', ''))} | "
                      f"{len(names)} | {sum(o.get('solved', False) for o in ours)} | "
                      f"{sum(la.get('solved', False) for la in lama)} | "
                      f"{sum(bool(o.get('policy_alone')) for o in ours if o.get('solved'))} | {cheaper}/{len(both)} | "
-                     f"{_median(first_o)} / {_median(first_l)} | {rejected} | {lr.get('commit', '')}; "
-                     f"{', '.join(sorted({r.get('commit') or '?' for r in mine}))} |")
+                     f"{_median(first_o)} / {_median(first_l)} | {rejected} | {spem_cell} | {lr.get('commit', '')}; "
+                     f"{', '.join(sorted({r.get('commit') or '?' for r in mine}))}; {sp.get('commit', '-')} |")
     return "\n".join(lines) + "\n"
 
 
@@ -148,7 +173,7 @@ def _median(xs: list[float]) -> str:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("kind", choices=["learn", "plan", "table"])
+    ap.add_argument("kind", choices=["learn", "plan", "spem", "table"])
     ap.add_argument("--domains", default=",".join(DOMAINS))
     ap.add_argument("--limit", type=float, default=60.0)
     ap.add_argument("--rerun", action="store_true", help="re-run what rows of another commit measured")
@@ -167,6 +192,15 @@ def main() -> None:
             if d not in done:
                 row = learn(d)
                 _append(OUT / "learn.jsonl", [row])
+                print(json.dumps(row), file=sys.stderr, flush=True)
+        return
+    if args.kind == "spem":
+        done = {r["domain"] for r in load_results(OUT / "spem.jsonl", key=("domain",), newest=True)
+                if not args.rerun or r.get("commit") == head_commit()}
+        for d in domains:
+            if d not in done and (MODELS / d / "model").exists():
+                row = spem(d)
+                _append(OUT / "spem.jsonl", [row])
                 print(json.dumps(row), file=sys.stderr, flush=True)
         return
     done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)

@@ -174,7 +174,7 @@ def test_choose_is_the_argmax_over_open_successors(domain: str) -> None:
     net, _ = load_numpy_relational(DK / f"{domain}.dk")
     planner = RelationalPlanner(net)
     graphs = planner.graphs(task)
-    h = planner.relaxed(task)
+    h = planner.relaxed_test(task).h
     rng = np.random.default_rng(5)
     dead = 0
     for s in random_states(task, 10, seed=5):
@@ -194,7 +194,7 @@ def test_choose_is_the_argmax_over_open_successors(domain: str) -> None:
     assert planner.choose(graphs, task.init, {task.init, *(task.apply(task.init, a)
                                                             for a in task.applicable_actions(task.init))}) is None
     planner.relaxed_dead_ends = False  # without the test, the same as before: any unvisited successor
-    assert planner.relaxed(task) is None
+    assert planner.relaxed_test(task) is None
     if domain == "spanner":
         assert dead > 0  # the case the test is for occurred
 

@@ -13,7 +13,7 @@ import contextlib
 import heapq
 import itertools
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -141,17 +141,32 @@ class RelationalStream(PlanStream):
         return now + (now - since) / PACE_STEPS * h < deadline
 
 
-def _open(state: int, visited: set[int], test: StateEquation | None, relaxed: Callable[[int], float] | None) -> bool:
-    """Whether the greedy policy may go to `state`: not visited, and not proven a dead end, by the relaxation
-    (the goal unreachable even without deletes: on woodworking-sat11 p05 a model learned from p10 reached such a
-    state within 30 steps and walked 410 more) or by the state equation (a proven one joins `visited`, so it is
-    tested once)."""
+def _open(state: int, visited: set[int], tests: tuple) -> bool:
+    """Whether the greedy policy may go to `state`: not visited, and not proven a dead end by one of `tests` (the
+    relaxation, the state equation; None: off): a proven one joins `visited`, so it is tested once."""
     if state in visited:
         return False
-    if (relaxed is not None and relaxed(state) == float("inf")) or (test is not None and test.dead_end(state)):
+    if any(test is not None and test.dead_end(state) for test in tests):
         visited.add(state)
         return False
     return True
+
+
+class RelaxedDeadEnds:
+    """FF's relaxation as a dead-end test: from the state even the delete relaxation cannot reach the goal. On
+    woodworking-sat11 p05 a model learned from p10 reached such a state within 30 steps and walked 410 more."""
+
+    def __init__(self, task: Task) -> None:
+        from ...planners.compiled_ff import make_ff  # noqa: PLC0415 (the kernel the fallback reuses, built once)
+
+        self.h = make_ff(task)
+        self.calls = self.found = 0
+
+    def dead_end(self, state: int) -> bool:
+        self.calls += 1
+        dead = self.h(state) == float("inf")
+        self.found += dead
+        return dead
 
 
 def _unachieved(task: Task, state: int) -> int:
@@ -191,8 +206,10 @@ class RelationalPlanner(Planner):
         # with resources to run out of and at most DEAD_END_MAX_ACTIONS ground actions (an LP per step)
         self.dead_ends = False
         # True: the greedy policy skips successors from which FF's relaxed plan does not exist (a sound dead-end
-        # test, one compiled FF evaluation per step)
+        # test, one compiled FF evaluation per step, off for a task after DEAD_END_TRIAL tests found none: on
+        # blocksworld hard p13 an evaluation costs 23 ms beside the policy's 33 ms step)
         self.relaxed_dead_ends = True
+        self._relaxed_tests: dict[int, tuple[Task, RelaxedDeadEnds]] = {}
         self._graphs: dict[int, TaskGraphs] = {}
         self._dead_end_tests: dict[int, tuple[Task, object]] = {}
 
@@ -242,23 +259,27 @@ class RelationalPlanner(Planner):
         if not actions:
             return None
         scores = np.asarray(self.action_scores(graphs, state, actions), dtype=np.float32)
-        test, relaxed = self.dead_end_test(task), self.relaxed(task)
+        tests = (self.relaxed_test(task), self.dead_end_test(task))
         best = int(scores.argmax())
-        if _open(task.apply(state, actions[best]), visited, test, relaxed):
+        if _open(task.apply(state, actions[best]), visited, tests):
             return actions[best]
         for i in np.argsort(-scores, kind="stable"):  # ties: the earlier action, as argmax over a filtered list
-            if _open(task.apply(state, actions[i]), visited, test, relaxed):
+            if _open(task.apply(state, actions[i]), visited, tests):
                 return actions[i]
         return None
 
-    def relaxed(self, task: Task) -> Callable[[int], float] | None:
-        """FF's heuristic for `task` (the compiled kernel the fallback reuses, built once), or None where the
-        relaxed dead-end test is off."""
+    def relaxed_test(self, task: Task) -> RelaxedDeadEnds | None:
+        """The relaxed dead-end test for `task` (built once), or None where it is off, or where its first
+        DEAD_END_TRIAL tests found no dead end (blocksworld: none to find)."""
         if not self.relaxed_dead_ends:
             return None
-        from ...planners.compiled_ff import make_ff  # noqa: PLC0415
-
-        return make_ff(task)
+        cached = self._relaxed_tests.get(id(task))
+        if cached is None or cached[0] is not task:
+            if len(self._relaxed_tests) > 64:
+                self._relaxed_tests.clear()
+            cached = self._relaxed_tests[id(task)] = (task, RelaxedDeadEnds(task))
+        test = cached[1]
+        return None if test.calls >= DEAD_END_TRIAL and not test.found else test
 
     def dead_end_test(self, task: Task) -> StateEquation | None:
         """The state equation's dead-end test for `task` (a `StateEquation`), or None where it is off or does not
