@@ -8,7 +8,7 @@ state is a state the domain's actions can produce, so
 - its goal is a set of atoms true together in a state reached by a further walk of `goal_steps`, of the example's
   goal's shape (its predicates over the same kinds of objects: packages' places in logistics, not trucks'), as
   many as the example's goal has; between one and as many as the example's goal has not already true at the start
-  (drawn per task; the walk goes on, up to `EXTEND` times its length, until that many have changed),
+  (drawn per task; the walk goes on, up to `EXTEND` times the longest goal walk, until that many have changed),
 
 and every task generated is solvable by construction (the second walk is a plan) and reads like the user's tasks
 (same objects, static facts, action costs and metric). Where the user asks, the example is resized first (more or
@@ -107,7 +107,8 @@ def _goal_shapes(task: Task) -> dict[str, set[str]]:
     for atom in conjuncts(task.problem.goal):
         if isinstance(atom, Atom):
             mine = [k for k in kinds if atom.args and atom.args[0] in k]
-            shapes.setdefault(atom.pred, set()).update(*(k for k in mine if not any(w < k for w in mine)))
+            narrowest = [k for k in mine if not any(w < k for w in mine)]
+            shapes.setdefault(atom.pred, set()).update(set(atom.args[:1]), *narrowest)  # a constant: itself
     return shapes
 
 
@@ -236,7 +237,7 @@ class WalkGenerator:
         end, walked = _walk(self.task, start, steps, rng), steps
         fresh = [i for i in self.by_goal_predicate if end >> i & 1 and not start >> i & 1]
         while len(fresh) < want and walked < EXTEND * s.goal_steps[1]:
-            end, walked = _walk(self.task, end, steps, rng), walked + steps
+            end, walked = _walk(self.task, end, max(1, steps), rng), walked + max(1, steps)
             fresh = [i for i in self.by_goal_predicate if end >> i & 1 and not start >> i & 1]
         if not fresh:
             return None
