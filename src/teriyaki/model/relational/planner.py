@@ -33,6 +33,7 @@ PACE_STEPS = 5  # greedy steps timed before the pace check (plan-task only: it s
 DEAD_END_MAX_ACTIONS = 50_000
 # tests without a dead end found, after which a task's test is switched off (spanner hard: the first at the 46th-52nd)
 DEAD_END_TRIAL = 100
+RELAXED_TRIAL_S = 0.5  # seconds of relaxed dead-end tests finding none, after which they stop (IPC hard: 20 ms each)
 
 
 @dataclass
@@ -161,12 +162,19 @@ class RelaxedDeadEnds:
 
         self.h = make_ff(task)
         self.calls = self.found = 0
+        self.seconds = 0.0
 
     def dead_end(self, state: int) -> bool:
-        self.calls += 1
+        t0 = time.perf_counter()
         dead = self.h(state) == float("inf")
+        self.calls += 1
         self.found += dead
+        self.seconds += time.perf_counter() - t0
         return dead
+
+    def idle(self) -> bool:
+        """Whether the test has cost its trial (DEAD_END_TRIAL tests or RELAXED_TRIAL_S) without finding one."""
+        return not self.found and (self.calls >= DEAD_END_TRIAL or self.seconds >= RELAXED_TRIAL_S)
 
 
 def _unachieved(task: Task, state: int) -> int:
@@ -206,8 +214,9 @@ class RelationalPlanner(Planner):
         # with resources to run out of and at most DEAD_END_MAX_ACTIONS ground actions (an LP per step)
         self.dead_ends = False
         # True: the greedy policy skips successors from which FF's relaxed plan does not exist (a sound dead-end
-        # test, one compiled FF evaluation per step, off for a task after DEAD_END_TRIAL tests found none: on
-        # blocksworld hard p13 an evaluation costs 23 ms beside the policy's 33 ms step)
+        # test, one compiled FF evaluation per step, off for a task after DEAD_END_TRIAL tests or RELAXED_TRIAL_S
+        # found none: on blocksworld hard p13 an evaluation costs 23 ms beside the policy's 33 ms step, on ferry
+        # hard p13 20 ms beside 36 ms)
         self.relaxed_dead_ends = True
         self._relaxed_tests: dict[int, tuple[Task, RelaxedDeadEnds]] = {}
         self._graphs: dict[int, TaskGraphs] = {}
@@ -269,8 +278,8 @@ class RelationalPlanner(Planner):
         return None
 
     def relaxed_test(self, task: Task) -> RelaxedDeadEnds | None:
-        """The relaxed dead-end test for `task` (built once), or None where it is off, or where its first
-        DEAD_END_TRIAL tests found no dead end (blocksworld: none to find)."""
+        """The relaxed dead-end test for `task` (built once), or None where it is off, or where its trial found
+        no dead end (blocksworld: none to find)."""
         if not self.relaxed_dead_ends:
             return None
         cached = self._relaxed_tests.get(id(task))
@@ -278,8 +287,7 @@ class RelationalPlanner(Planner):
             if len(self._relaxed_tests) > 64:
                 self._relaxed_tests.clear()
             cached = self._relaxed_tests[id(task)] = (task, RelaxedDeadEnds(task))
-        test = cached[1]
-        return None if test.calls >= DEAD_END_TRIAL and not test.found else test
+        return None if cached[1].idle() else cached[1]
 
     def dead_end_test(self, task: Task) -> StateEquation | None:
         """The state equation's dead-end test for `task` (a `StateEquation`), or None where it is off or does not
