@@ -91,19 +91,15 @@ def test_generated_tasks_keep_the_examples_objects_costs_and_goal_predicates(tmp
         assert {a.pred for a in conjuncts(p.goal)} == {"at"}  # the example's goal predicate, positive atoms
 
 
-def test_goals_have_the_examples_shape_and_as_many_changed_atoms(tmp_path: Path) -> None:
-    """The example asks where the parcels are, both to move: `at` over the truck is never a goal atom (it was
-    before: logistics' trucks), and the tasks that change both parcels are the most common (a fresh count drawn
-    as the larger of two draws from 1..2), not the rarest."""
+def test_goals_have_the_examples_shape(tmp_path: Path) -> None:
+    """The example asks where the parcels are: `at` over the truck is never a goal atom (it was before, as
+    logistics' trucks and planes were: half of the generated goals there)."""
     d, e = _files(tmp_path, HAULING, HAULING_EXAMPLE)
     model = load_domain_text(HAULING)
-    changed = []
-    for text in WalkGenerator(d, e, WalkSettings((0, 10), (0, 6))).generate(40, seed=1):  # 0-step walks extend
+    for text in WalkGenerator(d, e, WalkSettings((0, 10), (2, 12))).generate(40, seed=1):
         task = Task(model, load_problem_text(text, model))
-        goal = [a for a in conjuncts(task.problem.goal)]
+        goal = list(conjuncts(task.problem.goal))
         assert 1 <= len(goal) <= 2 and all(a.args[0] in ("p1", "p2") for a in goal)  # a parcel in the truck: 1
-        changed.append((task.goal.pos & ~task.init).bit_count())
-    assert set(changed) <= {1, 2} and changed.count(2) > changed.count(1)
 
 
 def test_a_stuck_example_and_bad_ranges_are_one_line_errors(tmp_path: Path) -> None:

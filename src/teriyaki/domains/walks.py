@@ -7,8 +7,7 @@ state is a state the domain's actions can produce, so
 - a new task's initial state is a state reached by a walk of `init_steps` from the example's initial state;
 - its goal is a set of atoms true together in a state reached by a further walk of `goal_steps`, of the example's
   goal's shape (its predicates over the same kinds of objects: packages' places in logistics, not trucks'), as
-  many as the example's goal has; between one and as many as the example's goal has not already true at the start
-  (drawn per task; the walk goes on, up to `EXTEND` times the longest goal walk, until that many have changed),
+  many as the example's goal has (at least one not already true),
 
 and every task generated is solvable by construction (the second walk is a plan) and reads like the user's tasks
 (same objects, static facts, action costs and metric). Where the user asks, the example is resized first (more or
@@ -32,11 +31,6 @@ from ..pddl.lifted import Atom, ProblemModel
 from .family import distinct_texts
 
 MAX_TRIES_PER_TASK = 50  # walks per wanted task before giving up (duplicates, goals already true)
-# The goal's walk goes on, up to this many times the longest goal walk, until the goal has as many changed atoms
-# as drawn for it: measured on logistics00 (4 packages, all 4 to move in the example), 40 random steps moved one
-# or two packages, mostly within a city, so the tasks were easier than the example (5 steps on average against
-# its 20) and asked for trucks' places as often as for packages'
-EXTEND = 10
 
 
 @dataclass(frozen=True)
@@ -114,11 +108,6 @@ def _goal_shapes(task: Task) -> dict[str, set[str]]:
 
 def _fits(atom: tuple[str, ...], shapes: dict[str, set[str]]) -> bool:
     return len(atom) == 1 or atom[1] in shapes.get(atom[0], ())
-
-
-def _true(task: Task, atom: tuple[str, ...]) -> bool:
-    i = task.atom_index.get(atom)
-    return i is not None and bool(task.init >> i & 1)
 
 
 def _kinds(task: Task) -> dict[str, list[str]]:
@@ -208,8 +197,6 @@ class WalkGenerator:
         if not self.goal_predicates:
             raise TeriyakiError(f"{example_file}: the goal has no positive atom to draw new goals from")
         self.goal_size = settings.goal_size or max(1, round(settings.scale * len(goal_atoms)))
-        changed = sum(1 for a in goal_atoms if not _true(task, (a.pred, *a.args)))  # of the example's goal
-        self.most_fresh = min(self.goal_size, max(1, round(settings.scale * changed)))
         if settings.goal_size is not None and settings.goal_size < 1:
             raise TeriyakiError(f"--goal-size {settings.goal_size}: expected at least 1")
         if not task.applicable_actions(task.init):
@@ -232,19 +219,13 @@ class WalkGenerator:
         """(canonical key, problem text) of one walk pair, or None where the goal would already hold."""
         s = self.settings
         start = _walk(self.task, self.task.init, rng.randint(*s.init_steps), rng)
-        steps = rng.randint(*s.goal_steps)
-        want = max(rng.randint(1, self.most_fresh), rng.randint(1, self.most_fresh))  # leaning to the example's
-        end, walked = _walk(self.task, start, steps, rng), steps
+        end = _walk(self.task, start, rng.randint(*s.goal_steps), rng)
         fresh = [i for i in self.by_goal_predicate if end >> i & 1 and not start >> i & 1]
-        while len(fresh) < want and walked < EXTEND * s.goal_steps[1]:
-            end, walked = _walk(self.task, end, max(1, steps), rng), walked + max(1, steps)
-            fresh = [i for i in self.by_goal_predicate if end >> i & 1 and not start >> i & 1]
         if not fresh:
             return None
         kept = [i for i in self.by_goal_predicate if end >> i & 1 and start >> i & 1]
         rng.shuffle(fresh)
         rng.shuffle(kept)
-        fresh = fresh[:want]
         goal = sorted((fresh + kept)[:self.goal_size])
         init = [i for i in self.fluent if start >> i & 1]
         key = hashlib.sha256(repr((init, goal)).encode()).hexdigest()
