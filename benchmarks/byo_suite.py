@@ -53,8 +53,8 @@ def learn(domain: str) -> dict:
     code, text, seconds = run_child(cmd, LEARN_BUDGET + 900)
     row = {"domain": domain, "example": example.name, "exit": code, "seconds": round(seconds, 1),
            "command": " ".join(["teriyaki", *cmd[3:]])}
-    if code == 0:  # the summary is the last JSON line (progress and the closing message go to stderr, merged)
-        summary = json.loads(next(line for line in reversed(text.splitlines()) if line.startswith("{")))
+    if code == 0:
+        summary = _summary(text)
         row.update({k: summary[k] for k in ("generated", "train_tasks", "learning_seconds", "held-out")})
         row["example_eval"] = summary["example"]
         row["teachers"] = summary["learn"].get("teachers")
@@ -115,12 +115,29 @@ def spem(domain: str, episodes: int = SPEM_EPISODES) -> dict:
     row = {"domain": domain, "exit": code, "seconds": round(seconds, 1),
            "command": " ".join(["teriyaki", *cmd[3:]])}
     if code == 0:
-        summary = json.loads(next(line for line in reversed(text.splitlines()) if line.startswith("{")))
+        summary = _summary(text)
         row.update({k: summary.get(k) for k in ("episodes", "inapplicable_dispatched", "success_pct", "disturbances",
                                                  "replans_mean")})
     else:
         row["error"] = (text.strip().splitlines() or [f"exit {code}"])[-1][-300:]
     return row
+
+
+def _summary(text: str) -> dict:
+    """A child's summary: its last JSON line (progress and closing messages go to stderr, merged)."""
+    return json.loads(next(line for line in reversed(text.splitlines()) if line.startswith("{")))
+
+
+def _per_domain(name: str, domains: list[str], rerun: bool, run, ready=lambda d: True) -> None:
+    """`run(domain)` -> one row in reports/byo_suite/NAME.jsonl, for each domain without one (with `rerun`:
+    without one of this commit) that is `ready`."""
+    done = {r["domain"] for r in load_results(OUT / f"{name}.jsonl", key=("domain",), newest=True)
+            if not rerun or r.get("commit") == head_commit()}
+    for d in domains:
+        if d not in done and ready(d):
+            row = run(d)
+            _append(OUT / f"{name}.jsonl", [row])
+            print(json.dumps(row), file=sys.stderr, flush=True)
 
 
 def _append(path: Path, rows: list[dict]) -> None:
@@ -186,22 +203,10 @@ def main() -> None:
         return
     domains = args.domains.split(",")
     if args.kind == "learn":
-        done = {r["domain"] for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)
-                if not args.rerun or r.get("commit") == head_commit()}
-        for d in domains:
-            if d not in done:
-                row = learn(d)
-                _append(OUT / "learn.jsonl", [row])
-                print(json.dumps(row), file=sys.stderr, flush=True)
+        _per_domain("learn", domains, args.rerun, learn)
         return
     if args.kind == "spem":
-        done = {r["domain"] for r in load_results(OUT / "spem.jsonl", key=("domain",), newest=True)
-                if not args.rerun or r.get("commit") == head_commit()}
-        for d in domains:
-            if d not in done and (MODELS / d / "model").exists():
-                row = spem(d)
-                _append(OUT / "spem.jsonl", [row])
-                print(json.dumps(row), file=sys.stderr, flush=True)
+        _per_domain("spem", domains, args.rerun, spem, ready=lambda d: (MODELS / d / "model").exists())
         return
     done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
             if not args.rerun or r.get("commit") == head_commit()}

@@ -204,7 +204,7 @@ class WalkGenerator:
                                 "cannot move: give an example task whose initial state is not stuck")
         self.fluent = [i for i, a in enumerate(task.atoms) if a[0] not in task.derived_predicates]
         shapes = _goal_shapes(task)
-        self.by_goal_predicate = [i for i, a in enumerate(task.atoms) if a[0] in self.goal_predicates
+        self.goal_candidates = [i for i, a in enumerate(task.atoms) if a[0] in self.goal_predicates
                                   and _fits(a, shapes)]
         self._head = _problem_head(task)
 
@@ -220,10 +220,10 @@ class WalkGenerator:
         s = self.settings
         start = _walk(self.task, self.task.init, rng.randint(*s.init_steps), rng)
         end = _walk(self.task, start, rng.randint(*s.goal_steps), rng)
-        fresh = [i for i in self.by_goal_predicate if end >> i & 1 and not start >> i & 1]
+        fresh = [i for i in self.goal_candidates if end >> i & 1 and not start >> i & 1]
         if not fresh:
             return None
-        kept = [i for i in self.by_goal_predicate if end >> i & 1 and start >> i & 1]
+        kept = [i for i in self.goal_candidates if end >> i & 1 and start >> i & 1]
         rng.shuffle(fresh)
         rng.shuffle(kept)
         goal = sorted((fresh + kept)[:self.goal_size])
