@@ -125,3 +125,44 @@ def test_the_policy_value_queue_through_plan_task(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert json.loads(r.stdout.strip().splitlines()[-1])["solved"]
     assert validate(t, read_plan(tmp_path / "plan.1")).valid
+
+
+def test_bucketed_open_lists_pop_in_the_order_of_one_entry_per_successor() -> None:
+    """_Queues keeps one entry per expanded state and list; popped one action at a time, the order must be the one
+    a heap of (key, tie, parent, action) per successor gives, in every list, boosted or not."""
+    import heapq
+    import itertools
+
+    from teriyaki.planners.lazy import _next_queue, _Queues
+
+    rng = random.Random(7)
+    queues = _Queues(policy=True, landmarks=True, value=True)
+    naive: list[list] = [[(0.0, 0, None, None)]] + [[] for _ in range(len(queues.lists) - 1)]
+    tie = itertools.count(1)
+    popped, expected = [], []
+    for state in range(300):
+        # pop from both with the same queue choice, then push a random state's successors into both
+        queues.bonus = rng.choice([0, 0, 3])
+        use = _next_queue(queues.lists, queues.bonus, queues.turn, queues.boosted)
+        assert use == _next_queue(naive, queues.bonus, queues.turn, queues.boosted)
+        expected.append(heapq.heappop(naive[use])[2:])
+        popped.append(queues.pop())
+        actions = [type("A", (), {"id": i})() for i in range(rng.randint(0, 6))]
+        h, h_lm, v = rng.randint(0, 5), rng.randint(0, 5), rng.random()
+        helpful = {a.id for a in actions if rng.random() < 0.4}
+        liked = {a.id for a in actions if rng.random() < 0.3}
+        queues.push_successors(state, actions, h, helpful, liked, h_lm, v)
+        for a in actions:
+            t = next(tie)
+            heapq.heappush(naive[0], (h, t, state, a))
+            if a.id in helpful:
+                heapq.heappush(naive[1], (h, t, state, a))
+                heapq.heappush(naive[queues.lm_preferred], (h_lm, t, state, a))
+            if a.id in liked:
+                heapq.heappush(naive[queues.policy], (h, t, state, a))
+            heapq.heappush(naive[queues.value], (v, t, state, a))
+            heapq.heappush(naive[queues.lm_all], (h_lm, t, state, a))
+        if not queues:
+            break
+    assert popped == [tuple(e) for e in expected]
+    assert len(popped) > 100

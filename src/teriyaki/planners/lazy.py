@@ -71,7 +71,7 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
 
     try:
         while queues:
-            _, _, p, a = queues.pop()
+            p, a = queues.pop()
             s = start if p is None else apply(p, a)
             if s in closed:
                 continue
@@ -104,13 +104,18 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
 
 
 class _Queues:
-    """The open lists, entries (key, tie, parent state, action): FF's (all successors, preferred), the outside
-    policy's preferred, the landmark count's (all, preferred) and the outside value's; the preferred ones take the
-    boost. A successor state is computed only when its entry is taken out, as in Fast Downward's lazy search
-    (rovers: ~170 generated per expansion)."""
+    """The open lists: FF's (all successors, preferred), the outside policy's preferred, the landmark count's (all,
+    preferred) and the outside value's; the preferred ones take the boost. A successor state is computed only when
+    its entry is taken out, as in Fast Downward's lazy search (rovers: ~170 generated per expansion).
+
+    One entry per expanded state and list, not one per successor: `[key, tie, parent, actions, next]`. Every
+    successor of a state has its key, and their ties in a list of entries would be consecutive, so a bucket taken
+    out one action at a time (it stays at the top, its key unchanged) keeps exactly the order of one entry each,
+    with a heap operation per expansion instead of per successor (miconic hard p19: 5.7 million pushes, 43 % of
+    the search's time, before)."""
 
     def __init__(self, policy: bool, landmarks: bool, value: bool) -> None:
-        self.lists: list[list] = [[(0.0, 0, None, None)], []]
+        self.lists: list[list] = [[[0.0, 0, None, [None], 0]], []]
         self.boosted = [1]
         self.policy = self._add(True) if policy else -1
         self.lm_all, self.lm_preferred = (self._add(False), self._add(True)) if landmarks else (-1, -1)
@@ -127,29 +132,37 @@ class _Queues:
     def __bool__(self) -> bool:
         return any(self.lists)
 
-    def pop(self) -> tuple:
+    def pop(self) -> tuple[int | None, GroundAction | None]:
         use = _next_queue(self.lists, self.bonus, self.turn, self.boosted)
         self.turn += 1
         self.bonus = max(0, self.bonus - (use in self.boosted))
-        return heapq.heappop(self.lists[use])
+        heap = self.lists[use]
+        bucket = heap[0]
+        action = bucket[3][bucket[4]]
+        bucket[4] += 1
+        if bucket[4] == len(bucket[3]):
+            heapq.heappop(heap)
+        return bucket[2], action
 
     def push_successors(self, s: int, actions: list[GroundAction], h: float, helpful: Collection[int],
                         liked: Collection[int], h_lm: float | None, v: float | None) -> None:
-        push, lists, counter = heapq.heappush, self.lists, self.counter
-        for a in actions:
-            entry = (h, next(counter), s, a)
-            push(lists[0], entry)
-            if a.id in helpful:
-                push(lists[1], entry)
-            if a.id in liked:
-                push(lists[self.policy], entry)
-            if v is not None:
-                push(lists[self.value], (v, entry[1], s, a))
-            if h_lm is not None:
-                lm_entry = (h_lm, entry[1], s, a)
-                push(lists[self.lm_all], lm_entry)
-                if a.id in helpful:
-                    push(lists[self.lm_preferred], lm_entry)
+        if not actions:
+            return
+        push, lists, tie = heapq.heappush, self.lists, next(self.counter)
+        preferred = [a for a in actions if a.id in helpful] if helpful else []
+        push(lists[0], [h, tie, s, actions, 0])
+        if preferred:
+            push(lists[1], [h, tie, s, preferred, 0])
+        if liked:
+            chosen = [a for a in actions if a.id in liked]
+            if chosen:
+                push(lists[self.policy], [h, tie, s, chosen, 0])
+        if v is not None:
+            push(lists[self.value], [v, tie, s, actions, 0])
+        if h_lm is not None:
+            push(lists[self.lm_all], [h_lm, tie, s, actions, 0])
+            if preferred:
+                push(lists[self.lm_preferred], [h_lm, tie, s, preferred, 0])
 
 
 class _Budget:
