@@ -166,3 +166,31 @@ def test_bucketed_open_lists_pop_in_the_order_of_one_entry_per_successor() -> No
             break
     assert popped == [tuple(e) for e in expected]
     assert len(popped) > 100
+
+
+@pytest.mark.parametrize(("domain", "split"), [("miconic", "hard"), ("childsnack", "easy")])
+def test_the_landmark_count_equals_the_size_of_its_future_set_in_both_ways_of_counting(domain: str,
+                                                                                        split: str) -> None:
+    """LandmarkCount.h counts without building the set `_future` returns (bit by bit for few lost landmarks,
+    through numpy for many): on random walks, accepting landmarks as the search does, both must agree."""
+    from test_relaxed import ipc_task
+
+    from teriyaki.planners.landmarks import LandmarkCount
+
+    task = ipc_task(domain, split)
+    lm, rng = LandmarkCount(task), random.Random(3)
+    many = 0
+    for _ in range(4):
+        state, acc = task.init, lm.accepted(None, task.init)
+        for _ in range(150):
+            facts = lm.relaxed.extend(state)
+            lost = lm._lost(acc, facts, lm.goal & acc & ~facts)
+            many += lost.bit_count() > lm._orders.WALK
+            assert lm.h(acc, state) == lm._future(acc, facts).bit_count()
+            actions = task.applicable_actions(state)
+            if not actions:
+                break
+            state = task.apply(state, rng.choice(actions))
+            acc = lm.accepted(acc, state)
+    if domain == "miconic":
+        assert many > 50  # the numpy way was taken

@@ -29,6 +29,8 @@ from __future__ import annotations
 import time
 from collections import deque
 
+import numpy as np
+
 from ..pddl import Task, atom_ids
 from .relaxation import relaxed_task
 
@@ -57,6 +59,7 @@ class LandmarkCount:
         # car can come to it). landmark -> the fact landmarks it must come before.
         self.before = _necessary_orders(rt.pre_lists, firsts, lm)
         self.before.update({self.offset + k: b for k, b in enumerate(disjunctive_before)})
+        self._orders = _OrderCount(self.before, self.all)
         # action id -> (facts an effect needs, fact landmarks it adds), for the effects that add one at all
         self.achievers: dict[int, list[tuple[int, int]]] = {}
         for i, adds in enumerate(rt.adds):
@@ -74,24 +77,34 @@ class LandmarkCount:
         return out
 
     def h(self, accepted: int, state: int) -> int:
-        """Landmarks still to reach plus accepted ones needed again."""
-        return self._future(accepted, self.relaxed.extend(state)).bit_count()
+        """Landmarks still to reach plus accepted ones needed again: `_future(...).bit_count()`, counted without
+        building the set (the two parts are disjoint: one accepted, one not)."""
+        facts = self.relaxed.extend(state)
+        missing = self.all & ~accepted
+        again = self.goal & accepted & ~facts
+        lost = self._lost(accepted, facts, again)
+        return missing.bit_count() + again.bit_count() + (self._orders.needed(lost, missing) if lost else 0)
 
     def _future(self, accepted: int, facts: int) -> int:
         """Landmarks still to reach, and accepted ones false now that the goal or a landmark still to reach
         needs (needed again)."""
         missing = self.all & ~accepted
         again = self.goal & accepted & ~facts
-        lost = accepted & ~facts & ~again & self.landmarks
-        for k, m in enumerate(self.disjunctive):
-            if not m & facts:
-                lost |= accepted & (1 << (self.offset + k))
+        lost = self._lost(accepted, facts, again)
         while lost:
             low = lost & -lost
             if self.before.get(low.bit_length() - 1, 0) & missing:
                 again |= low
             lost ^= low
         return missing | again
+
+    def _lost(self, accepted: int, facts: int, again: int) -> int:
+        """Accepted landmarks false in `facts`, those in `again` aside."""
+        lost = accepted & ~facts & ~again & self.landmarks
+        for k, m in enumerate(self.disjunctive):
+            if not m & facts:
+                lost |= accepted & (1 << (self.offset + k))
+        return lost
 
     def preferred(self, accepted: int, state: int, action_ids: list[int]) -> set[int]:
         """The ids among `action_ids` (applicable in `state`) with an effect that fires now and adds a fact
@@ -107,6 +120,42 @@ class LandmarkCount:
                     out.add(i)
                     break
         return out
+
+
+class _OrderCount:
+    """How many of the `lost` landmarks come before some landmark in `missing` (by the orders `before`: landmark ->
+    mask of those after it). Few lost ones are walked bit by bit; many go through numpy over the orders' edges
+    (miconic hard: ~1,100 landmarks, 1,280 orders, hundreds lost and missing in every state: 0.26 ms a state bit
+    by bit)."""
+
+    WALK = 24  # lost landmarks up to which the bit walk is the cheaper
+
+    def __init__(self, before: dict[int, int], all_bits: int) -> None:
+        self.before = before
+        edges = [(a, b) for a, bs in before.items() for b in atom_ids(bs)]
+        self.nbytes = (all_bits.bit_length() + 7) // 8
+        self.positions = np.array(sorted({x for e in edges for x in e}), dtype=np.int64)
+        index = {int(x): i for i, x in enumerate(self.positions)}
+        self.first = np.array([index[a] for a, _ in edges], dtype=np.int64)
+        self.then = np.array([index[b] for _, b in edges], dtype=np.int64)
+
+    def needed(self, lost: int, missing: int) -> int:
+        if lost.bit_count() <= self.WALK or not len(self.first):
+            count, before = 0, self.before
+            while lost:
+                low = lost & -lost
+                if before.get(low.bit_length() - 1, 0) & missing:
+                    count += 1
+                lost ^= low
+            return count
+        hit = np.zeros(len(self.positions), dtype=bool)
+        hit[self.first[self._bits(missing)[self.then]]] = True
+        return int(np.count_nonzero(hit & self._bits(lost)))
+
+    def _bits(self, x: int) -> np.ndarray:
+        """x's bits at `positions`, as booleans."""
+        raw = np.frombuffer(x.to_bytes(self.nbytes, "little"), dtype=np.uint8)
+        return np.unpackbits(raw, bitorder="little")[self.positions].astype(bool)
 
 
 MAX_DISJUNCTIVE = 4  # facts in a disjunctive landmark at most (FD's lm_rhw: fewer than 5)
