@@ -24,6 +24,7 @@ from ..pddl import GroundAction, Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
 from ..planners import PLANNERS
+from ..planners.compiled_ff import make_ff
 from ..planners.postprocess import eliminate_redundant
 from .config import DEAD_ENDS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE
 
@@ -67,6 +68,7 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     net.vocab.check_domain(domain, str(dk))
     with _no_collection():
         task = Task(domain, load_problem(task_file, domain))
+        make_ff(task)  # FF's kernel, which the policy's dead-end test, pace check and the ff fallback share: frozen too
     remaining = max(0.1, deadline - time.perf_counter())
     # The value search is weaker than ff on most of these domains, so it gets a small share; ff from the
     # policy's end state gets half of what is left and the restart from the initial state the rest.

@@ -61,7 +61,7 @@ class Task:
         if shared is None:
             if len(cache) >= 16:
                 cache.clear()
-            with _gc_paused():  # grounding allocates ~10^5 objects, none of them cyclic garbage: the
+            with gc_paused():  # grounding allocates ~10^5 objects, none of them cyclic garbage: the
                 shared = _GroundActions(self, key)  # collector's passes cost 1/3
             cache[key if shared.init is None or key not in cache else (key, self.fluent_init)] = shared
         self.actions: list[GroundAction] = shared.actions
@@ -205,7 +205,9 @@ class Task:
 
 
 @contextlib.contextmanager
-def _gc_paused() -> Iterator[None]:
+def gc_paused() -> Iterator[None]:
+    """No cyclic garbage collection inside: for building large tables of long-lived objects, where each pass
+    walks them all and frees nothing."""
     enabled = gc.isenabled()
     gc.disable()
     try:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import weakref
 
 from ..pddl import Task, atom_ids
+from ..pddl.task import gc_paused
 
 AXIOM = -1  # the owner of a relaxed operator that stands for an axiom rule, not an action
 MAX_DISJUNCTS = 8
@@ -34,7 +35,9 @@ class RelaxedTask:
         self.adds: list[list[int]] = []
         self.owner: list[int] = []
         for a in task.actions:
-            bases = [list(a.pre_atoms)] if a.plain else [sorted(d) for d in self._disjuncts(a.pre_formula)]
+            # a precondition's literals are already in its masks: only its general part needs the DNF walk
+            # (ferry hard p13: 67,600 `sail` actions with one negative literal, 1.8 s walked, 0.2 s from the masks)
+            bases = [list(a.pre_atoms)] if a.plain else [sorted(d) for d in self._condition(a.pre)]
             adds = list(a.add_atoms) + self._negations(a.del_atoms)
             for base in bases:
                 self._op(base, adds, a.id)
@@ -140,5 +143,6 @@ def relaxed_task(task: Task) -> RelaxedTask:
     """The relaxation of `task`, built once (the FF kernels and the landmarks share it)."""
     rt = _CACHE.get(task)
     if rt is None:
-        rt = _CACHE[task] = RelaxedTask(task)
+        with gc_paused():  # ferry hard p13: 2.1-3.9 s with the collector's passes, 1.1 s without
+            rt = _CACHE[task] = RelaxedTask(task)
     return rt

@@ -59,7 +59,7 @@ class RelationalStream(PlanStream):
         graphs = p.graphs(task)
         visited = {self.state}
         start_goals = _unachieved(task, self.state)
-        paced_from = t0
+        paced_from, trial_from = t0, 0.0
         max_steps = p.max_steps if p.max_steps is not None else 5 * len(task.objects) + 20
         try:
             while True:
@@ -80,7 +80,7 @@ class RelationalStream(PlanStream):
                     s.stop_reason = "policy-time"  # the search and the fallback go on from here
                     break
                 if p.policy_deadline is not None and s.model_actions == PACE_STEPS + 1 \
-                        and not self._fast_enough(task, paced_from):
+                        and not self._fast_enough(task, paced_from, trial_from):
                     s.stop_reason = "policy-pace"  # the fallback takes over, with all the time left
                     break
                 action = p.choose(graphs, self.state, visited)
@@ -90,6 +90,7 @@ class RelationalStream(PlanStream):
                 s.model_actions += 1
                 if s.model_actions == 1:
                     paced_from = time.perf_counter()  # the first step also fills the encoder's tables
+                    trial_from = self._trial().seconds if self._trial() else 0.0
                 yield self._emit(action, t0)
                 visited.add(self.state)
             # The value search costs a forward pass per state: too slow where the policy's own steps were
@@ -126,20 +127,28 @@ class RelationalStream(PlanStream):
         now = time.perf_counter()
         return now + 1.25 * (now - t0) * left / done < deadline
 
-    def _fast_enough(self, task: Task, since: float) -> bool:
+    def _trial(self) -> RelaxedDeadEnds | None:
+        """The relaxed dead-end test while it is on trial (it has found none yet), else None."""
+        cached = self.planner._relaxed_tests.get(id(self.task))
+        return cached[1] if cached and cached[0] is self.task and not cached[1].found else None
+
+    def _fast_enough(self, task: Task, since: float, trial_from: float) -> bool:
         """Whether the policy, at the pace of its last `PACE_STEPS` steps, could take as many steps as FF's relaxed
         plan from here has actions before the deadline. A relaxed plan is rarely longer than a real one, so a
         policy that fails this cannot finish alone; handing the time to the fallback at once beats letting it run
         to its share of the time (miconic hard p25: 150 ms a step against 988 relaxed actions; ff alone solves it
-        in 29 s, after the policy's 30 s it did not)."""
+        in 29 s, after the policy's 30 s it did not). The relaxed dead-end test's trial, which ends after
+        RELAXED_TRIAL_S where it finds none, is a one-off cost, not the pace (ferry hard p13 fails this check
+        by 0.9 s in one run out of three: 37.7 ms a step measured, 24 ms in the others)."""
         from ...planners.compiled_ff import make_ff  # noqa: PLC0415 (the kernel the fallback reuses, built once)
 
         deadline = self.planner.deadline
         if deadline is None:
             return True
-        now = time.perf_counter()
+        now, trial = time.perf_counter(), self._trial()
+        tested, rest = (trial.seconds - trial_from, max(0.0, RELAXED_TRIAL_S - trial.seconds)) if trial else (0, 0)
         h = make_ff(task)(self.state)
-        return now + (now - since) / PACE_STEPS * h < deadline
+        return now + rest + (now - since - tested) / PACE_STEPS * h < deadline
 
 
 def _open(state: int, visited: set[int], tests: tuple) -> bool:
