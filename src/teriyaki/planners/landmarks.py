@@ -125,8 +125,8 @@ class LandmarkCount:
 class _OrderCount:
     """How many of the `lost` landmarks come before some landmark in `missing` (by the orders `before`: landmark ->
     mask of those after it). Few lost ones are walked bit by bit; many go through numpy over the orders' edges
-    (miconic hard: ~1,100 landmarks, 1,280 orders, hundreds lost and missing in every state: 0.26 ms a state bit
-    by bit)."""
+    (miconic hard p13: ~1,100 landmarks, 1,280 orders, hundreds lost and missing in every state; lazy_ff with
+    landmarks 10.7 s bit by bit, 8.4 s so)."""
 
     WALK = 24  # lost landmarks up to which the bit walk is the cheaper
 

@@ -111,8 +111,8 @@ class _Queues:
     One entry per expanded state and list, not one per successor: `[key, tie, parent, actions, next]`. Every
     successor of a state has its key, and their ties in a list of entries would be consecutive, so a bucket taken
     out one action at a time (it stays at the top, its key unchanged) keeps exactly the order of one entry each,
-    with a heap operation per expansion instead of per successor (miconic hard p19: 5.7 million pushes, 43 % of
-    the search's time, before)."""
+    with a heap operation per expansion instead of per successor (miconic hard p13, 128 successors an expansion:
+    the same 17,812 expansions in 7.3 s instead of 13.9 s)."""
 
     def __init__(self, policy: bool, landmarks: bool, value: bool) -> None:
         self.lists: list[list] = [[[0.0, 0, None, [None], 0]], []]
