@@ -165,3 +165,27 @@ def test_grounding_runs_without_collections_and_leaves_the_collector_on(ferry_dk
                   time_limit=60, improve_time=0)
     assert r.solved and seen == [False] and gc.isenabled() and gc.get_freeze_count() > 0
     gc.unfreeze()
+
+
+@pytest.mark.parametrize("first", [False, True])
+def test_the_fallback_and_the_restart_take_opposite_landmark_settings(ferry_dk: Path, tmp_path: Path, first: bool,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """plan-task's two ff runs are a portfolio: from the policy's last state with `fallback_landmarks`, from the
+    initial state with the other setting."""
+    from teriyaki.model.relational import RelationalPlanner
+    from teriyaki.planners.base import SearchResult
+
+    seen = []
+
+    def ff(task: Task, state: int | None = None, time_limit: float | None = None, **options: object) -> SearchResult:
+        seen.append((state, options.get("landmarks")))
+        return SearchResult(None)
+
+    monkeypatch.setitem(plan_task_module.PLANNERS, "ff", ff)
+    monkeypatch.setattr(RelationalPlanner, "choose", lambda self, graphs, state, visited: None)  # the policy stalls
+    monkeypatch.setattr(RelationalPlanner, "value_search", lambda self, *a, **kw: None)
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "plan",
+                  time_limit=30, fallback_landmarks=first)
+    assert not r.solved
+    assert [landmarks for _, landmarks in seen] == [first, not first]
+    assert seen[1][0] is None  # the restart: from the initial state

@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from ..ipc.config import DEAD_ENDS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE, LearnConfig
+from ..ipc.config import DEAD_ENDS, FALLBACK_LANDMARKS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE, LearnConfig
 from .options import default_of, given, time_left
 
 LEARN_OPTIONS = ("teacher_time", "optimal_time", "time_budget", "epochs", "hidden", "iterations", "workers", "seed",
@@ -69,6 +69,9 @@ def add_plan_task(sub: argparse._SubParsersAction) -> None:
     pt.add_argument("--value-queue", action=argparse.BooleanOptionalAction, default=VALUE_QUEUE,
                     help="the ff fallback also keeps a queue of successors ordered by the policy's value head "
                     f"(default {'on' if VALUE_QUEUE else 'off'})")
+    pt.add_argument("--fallback-landmarks", action=argparse.BooleanOptionalAction, default=FALLBACK_LANDMARKS,
+                    help="the ff fallback from the policy's last state keeps lama-first's landmark queues; the restart "
+                    f"from the initial state takes the other setting (default {'on' if FALLBACK_LANDMARKS else 'off'})")
     pt.set_defaults(func=run_plan_task, wall_limit=_plan_task_limit, on_limit=_plan_task_on_limit)
 
 
@@ -80,7 +83,8 @@ def run_plan_task(args: argparse.Namespace) -> int:
                   time_limit=args.time_limit if left is None else left,
                   fallback=None if args.no_fallback else "ff", improve_time=args.improve_time,
                   improve_share_of=args.time_limit, preferred_k=args.policy_preferred,
-                  value_queue=args.value_queue, dead_ends=args.dead_ends)
+                  value_queue=args.value_queue, dead_ends=args.dead_ends,
+                  fallback_landmarks=args.fallback_landmarks)
     print(json.dumps({**r.__dict__, "plan_file": str(r.plan_file) if r.plan_file else None}))
     if not r.solved:
         print(f"teriyaki: no plan written: {r.stop_reason}{': ' + r.error if r.error else ''}", file=sys.stderr)

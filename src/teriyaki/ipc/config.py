@@ -37,3 +37,7 @@ IMPROVE_TIME = 0.1  # share of the time limit for a second plan by ff from the i
 PREFERRED_K = 0  # the policy's best actions per state that ff's third queue takes (0: none); see docs/hard_sizes.md
 DEAD_ENDS = True  # whether the greedy policy skips successors the state equation proves dead (planners.deadends)
 VALUE_QUEUE = False  # whether ff also keeps a queue ordered by the policy's value head; see docs/hard_sizes.md
+# ff from where the policy stopped without lama-first's landmark queues (as every IPC 2023 row before issue 31), the
+# restart from the initial state with them: a portfolio of the two (sokoban medium p01: 3.7 s without, no plan in
+# 40 s with; visit-all 12x12 of the suite: no plan in 60 s without, 0.04 s with)
+FALLBACK_LANDMARKS = False

@@ -26,7 +26,7 @@ from ..pddl.validate import validate
 from ..planners import PLANNERS
 from ..planners.compiled_ff import make_ff
 from ..planners.postprocess import eliminate_redundant
-from .config import DEAD_ENDS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE
+from .config import DEAD_ENDS, FALLBACK_LANDMARKS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE
 
 
 @dataclass
@@ -51,7 +51,7 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
               time_limit: float = TIME_LIMIT, fallback: str | None = "ff", improve_time: float = IMPROVE_TIME,
               improve_share_of: float | None = None, policy_share: float = 0.5,
               preferred_k: int = PREFERRED_K, value_queue: bool = VALUE_QUEUE,
-              dead_ends: bool = DEAD_ENDS) -> TaskResult:
+              dead_ends: bool = DEAD_ENDS, fallback_landmarks: bool = FALLBACK_LANDMARKS) -> TaskResult:
     """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
     user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
     state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2, ... and the last one
@@ -60,7 +60,9 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     reach the goal in time; the search and the fallback go on from its last state. `preferred_k` > 0: the `ff`
     fallback takes the policy's k best actions per state as preferred operators too (a third queue); `value_queue`:
     it also keeps a queue ordered by the policy's value head. `dead_ends`: the greedy policy skips successors that
-    the state equation proves dead ends (`planners.deadends`)."""
+    the state equation proves dead ends (`planners.deadends`). `fallback_landmarks`: whether the `ff` fallback from
+    the policy's last state keeps lama-first's landmark queues; the restart from the initial state takes the other
+    setting (a portfolio of the two)."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up
@@ -76,6 +78,7 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
                                 search_time_limit=min(remaining / 10, 60.0), fallback_time_limit=remaining / 2,
                                 deadline=deadline)
     planner.preferred_k, planner.value_queue, planner.dead_ends = preferred_k, value_queue, dead_ends
+    planner.fallback_landmarks = fallback_landmarks
     if fallback is not None:
         planner.policy_deadline = time.perf_counter() + policy_share * remaining
     stream = planner.plan(task)
@@ -154,9 +157,11 @@ def _from_start(planner: RelationalPlanner, task: Task, deadline: float,
     found = planner.value_search(task, planner.graphs(task), task.init, RelationalSummary())
     if found is not None or fallback is None:
         return found or [], None if found is not None else "value search from the start failed"
+    options = planner.search_options(task, fallback)
+    if "landmarks" in options:
+        options["landmarks"] = not options["landmarks"]  # the other half of the portfolio
     try:
-        result = PLANNERS[fallback](task, time_limit=max(0.1, deadline - time.perf_counter()),
-                                    **planner.search_options(task, fallback))
+        result = PLANNERS[fallback](task, time_limit=max(0.1, deadline - time.perf_counter()), **options)
     except TeriyakiError as e:
         return [], str(e)
     return result.plan or [], None if result.plan else "the fallback found no plan from the start"

@@ -219,6 +219,7 @@ class RelationalPlanner(Planner):
         # operators, in a queue of their own (planners.lazy)
         self.preferred_k = 0
         self.value_queue = False  # True: the `ff` fallback also keeps a queue ordered by the value head
+        self.fallback_landmarks: bool | None = None  # the `ff` fallback's landmark queues (None: ff's default)
         # True: `choose` skips successors that the state equation proves dead ends (planners.deadends), in tasks
         # with resources to run out of and at most DEAD_END_MAX_ACTIONS ground actions (an LP per step)
         self.dead_ends = False
@@ -340,6 +341,8 @@ class RelationalPlanner(Planner):
             options["preferred"] = best
         if self.value_queue:
             options["value"] = value
+        if self.fallback_landmarks is not None:
+            options["landmarks"] = self.fallback_landmarks
         return options
 
     def state_values(self, graphs: TaskGraphs, states: list[int], chunk: int = 64,
