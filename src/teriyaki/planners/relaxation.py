@@ -36,7 +36,7 @@ class RelaxedTask:
         self.owner: list[int] = []
         for a in task.actions:
             # a precondition's literals are already in its masks: only its general part needs the DNF walk
-            # (ferry hard p13: 67,600 `sail` actions with one negative literal, 1.8 s walked, 0.2 s from the masks)
+            # (ferry hard p13: 67,600 `sail` actions with one negative literal, 0.21 s walked, 0.15 s from the masks)
             bases = [list(a.pre_atoms)] if a.plain else [sorted(d) for d in self._condition(a.pre)]
             adds = list(a.add_atoms) + self._negations(a.del_atoms)
             for base in bases:
