@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from ipc2023 import DOMAINS, IPC, plan_one  # noqa: E402
+from ipc2023 import DOMAINS, IPC, load_results, plan_one  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "reports" / "ipc2023_ab"
@@ -39,8 +39,7 @@ def sample() -> list[tuple[str, Path]]:
 
 
 def rows(label: str) -> dict[str, dict]:
-    path = OUT / f"{label}.jsonl"
-    return {r["task"]: r for r in map(json.loads, path.read_text().splitlines())} if path.exists() else {}
+    return {r["task"]: r for r in load_results(OUT / f"{label}.jsonl")}
 
 
 def run(label: str, pythonpath: str, only: Path | None) -> None:
@@ -59,11 +58,8 @@ def run(label: str, pythonpath: str, only: Path | None) -> None:
 
 def summary(a: str, b: str) -> None:
     ra, rb = rows(a), rows(b)
-    comp = {}
-    for line in COMPETITION.read_text().splitlines():
-        r = json.loads(line)
-        if r["planner"] == "teriyaki":
-            comp[r["task"]] = r  # the newest row per task counts, as in the benchmark's table
+    # the newest row per task counts, as in the competition benchmark's table
+    comp = {r["task"]: r for r in load_results(COMPETITION, newest=True) if r["planner"] == "teriyaki"}
     both = sorted(set(ra) & set(rb))
     print(f"tasks in both: {len(both)}")
     for split in ("easy", "medium", "hard", None):

@@ -90,13 +90,7 @@ class LandmarkCount:
         needs (needed again)."""
         missing = self.all & ~accepted
         again = self.goal & accepted & ~facts
-        lost = self._lost(accepted, facts, again)
-        while lost:
-            low = lost & -lost
-            if self.before.get(low.bit_length() - 1, 0) & missing:
-                again |= low
-            lost ^= low
-        return missing | again
+        return missing | again | self._orders.before_missing(self._lost(accepted, facts, again), missing)
 
     def _lost(self, accepted: int, facts: int, again: int) -> int:
         """Accepted landmarks false in `facts`, those in `again` aside."""
@@ -139,15 +133,20 @@ class _OrderCount:
         self.first = np.array([index[a] for a, _ in edges], dtype=np.int64)
         self.then = np.array([index[b] for _, b in edges], dtype=np.int64)
 
+    def before_missing(self, lost: int, missing: int) -> int:
+        """The landmarks of `lost` that come before some landmark in `missing`, walked bit by bit."""
+        out, before = 0, self.before
+        while lost:
+            low = lost & -lost
+            if before.get(low.bit_length() - 1, 0) & missing:
+                out |= low
+            lost ^= low
+        return out
+
     def needed(self, lost: int, missing: int) -> int:
+        """How many landmarks `before_missing` would return."""
         if lost.bit_count() <= self.WALK or not len(self.first):
-            count, before = 0, self.before
-            while lost:
-                low = lost & -lost
-                if before.get(low.bit_length() - 1, 0) & missing:
-                    count += 1
-                lost ^= low
-            return count
+            return self.before_missing(lost, missing).bit_count()
         hit = np.zeros(len(self.positions), dtype=bool)
         hit[self.first[self._bits(missing)[self.then]]] = True
         return int(np.count_nonzero(hit & self._bits(lost)))

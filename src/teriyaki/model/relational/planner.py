@@ -90,7 +90,8 @@ class RelationalStream(PlanStream):
                 s.model_actions += 1
                 if s.model_actions == 1:
                     paced_from = time.perf_counter()  # the first step also fills the encoder's tables
-                    trial_from = self._trial().seconds if self._trial() else 0.0
+                    trial = self._trial()
+                    trial_from = trial.seconds if trial else 0.0
                 yield self._emit(action, t0)
                 visited.add(self.state)
             # The value search costs a forward pass per state: too slow where the policy's own steps were
