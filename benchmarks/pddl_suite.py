@@ -6,6 +6,7 @@ names the commit it ran on; a task with a row for the current commit is skipped 
     python benchmarks/pddl_suite.py plan [--every 5 | --first] [--limit 60]  # lama-first and our ff, VAL on each
     python benchmarks/pddl_suite.py frontends                          # readers compared, first task per domain
     python benchmarks/pddl_suite.py table                              # docs/pddl_suite.md from the rows
+    python benchmarks/pddl_suite.py read --tasks ipc2023-hard --every 3  # the IPC 2023 hard tasks, ours and FD's
     ... --executor ray [--ray-address HOST:PORT]                       # the tasks on a Ray cluster
 
 Each measurement runs in its own process under the time limit and an 8 GiB address-space limit (as the IPC's
@@ -68,6 +69,19 @@ def tasks(every: int = 1, domains: list[str] | None = None) -> list[tuple[str, P
         out.extend((f"{d}/{p.stem}", p, domain_file(folder, p)) for p in problems)
     # every N-th of the whole suite, then the domains asked for: a run on a few domains measures the same sample
     return [t for t in out[::every] if not domains or t[0].split("/")[0] in domains]
+
+
+def ipc2023_hard_tasks(every: int = 1, domains: list[str] | None = None) -> list[tuple[str, Path, Path | None]]:
+    """The IPC 2023 learning track's hard test tasks (`--tasks ipc2023-hard`; name `domain/hard/pNN`): issue 31's
+    grounding target covers those that Fast Downward's translator grounds within the limit."""
+    from ipc2023 import DOMAINS, IPC  # noqa: PLC0415
+
+    root = IPC.resolve()
+    out = []
+    for d in DOMAINS:
+        problems = sorted((root / d / "testing" / "hard").glob("p*.pddl"))
+        out.extend((f"{d}/hard/{p.stem}", p, root / d / "domain.pddl") for p in problems[::every])
+    return [t for t in out if not domains or t[0].split("/")[0] in domains]
 
 
 # ---------------------------------------------------------------- workers (each in its own process)
@@ -237,12 +251,13 @@ def run(kind: str, args: argparse.Namespace) -> None:
     from ipc2023 import head_commit, load_results  # noqa: PLC0415
 
     OUT.mkdir(parents=True, exist_ok=True)
-    path = OUT / f"{kind}.jsonl"
+    path = OUT / (f"{kind}.jsonl" if args.tasks == "suite" else f"{kind}_{args.tasks}.jsonl")
     commit = head_commit()
     done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"), newest=True)
             if (not args.rerun or r.get("commit") == commit)
             and not (args.rerun_before and _older(r.get("commit"), args.rerun_before))}
-    chosen = tasks(args.every, args.domains.split(",") if args.domains else None)
+    chosen = {"suite": tasks, "ipc2023-hard": ipc2023_hard_tasks}[args.tasks](
+        args.every, args.domains.split(",") if args.domains else None)
     if kind == "frontends" or args.first:  # the first task of each domain
         chosen = [t for i, t in enumerate(chosen) if i == 0 or t[0].split("/")[0] != chosen[i - 1][0].split("/")[0]]
     todo = _round_robin([t for t in chosen if t[0] not in done])
@@ -306,6 +321,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--first", action="store_true", help="only the first task of each domain (a quick sample)")
     ap.add_argument("--rerun-before", default=None, metavar="COMMIT",
                     help="re-run tasks whose rows come from commits before COMMIT (the same code since)")
+    ap.add_argument("--tasks", choices=["suite", "ipc2023-hard"], default="suite",
+                    help="the suite, or the IPC 2023 learning track's hard test tasks (rows: KIND_TASKS.jsonl)")
     ap.add_argument("--executor", choices=["local", "ray"], default="local")
     ap.add_argument("--ray-address", default=None)
     args = ap.parse_args(argv)
