@@ -6,7 +6,8 @@ which Fast Downward's translator keeps the relaxed-reachable few: it grounds the
 where a static join alone gave 292,756 actions in 52 s. Every add effect (and every axiom) is a Datalog rule,
     head atom <- the positive atoms of the precondition and of the effect's condition,
 evaluated semi-naively (a rule is joined again only through an atom derived in the last round) to the
-fixpoint; negative and non-conjunctive conditions are ignored, so the set over-approximates the reachable atoms,
+fixpoint, each rule first projected onto what its head needs (`_project`); negative and non-conjunctive
+conditions are ignored, so the set over-approximates the reachable atoms,
 as the relaxation does. The grounder then keeps only bindings whose positive fluent preconditions are in it.
 """
 
@@ -85,15 +86,19 @@ def _positive(f: Formula) -> tuple[Atom, ...]:
     return tuple(c for c in conjuncts(f) if isinstance(c, Atom))
 
 
-def rules(domain: DomainModel) -> list[_Rule]:
-    """The rules of every add effect and axiom, those with the same variables and body merged (a join stops once
-    all its heads are known to hold). A precondition's top-level disjunction gives one body per disjunct, its
-    equalities substituted (as FD splits actions into disjuncts): folding's second pass moves a node only to a
-    neighbouring cell, not to every free one."""
+def rules(domain: DomainModel, objects_of_type: dict[str, list[str]]) -> list[_Rule]:
+    """The rules of every add effect and axiom, one per head, each projected (`_project`); rules left with the same
+    variables and body merged (a join stops once all its heads are known to hold). A precondition's top-level
+    disjunction gives one body per disjunct, its equalities substituted (as FD splits actions into disjuncts):
+    folding's second pass moves a node only to a neighbouring cell, not to every free one."""
     merged: dict[tuple, _Rule] = {}
+    projections: dict[tuple, Atom] = {}
 
     def add(variables: tuple, body: tuple[Atom, ...], head: Atom) -> None:
-        merged.setdefault((variables, body), _Rule(variables, body, [])).heads.append(head)
+        projected = _project(variables, body, head, objects_of_type, projections)
+        if projected is not None:
+            variables, body = projected
+            merged.setdefault((variables, body), _Rule(variables, body, [])).heads.append(head)
 
     for schema in domain.actions.values():
         for atoms, subst in _disjuncts(schema.precondition):
@@ -105,7 +110,45 @@ def rules(domain: DomainModel) -> list[_Rule]:
         for atoms, subst in _disjuncts(axiom.body):
             head = Atom(axiom.pred, tuple(v for v, _ in axiom.parameters))
             add(axiom.parameters, tuple(_rename(a, subst) for a in atoms), _rename(head, subst))
-    return list(merged.values())
+    # each projection's rule: (#projK ?kept...) <- the atom it replaces, over that atom's variables
+    return list(merged.values()) + [_Rule(typed, (source,), [aux]) for (source, typed, _), aux in projections.items()]
+
+
+PROJECTED = "#proj"  # the prefix of an auxiliary predicate (no PDDL name can start with "#")
+
+
+def _project(variables: tuple[tuple[str, str], ...], body: tuple[Atom, ...], head: Atom,
+             objects_of_type: dict[str, list[str]],
+             projections: dict[tuple, Atom]) -> tuple[tuple, tuple[Atom, ...]] | None:
+    """The rule `head <- body` with what does not matter to its head taken out, as Fast Downward's translator
+    normalises its rules: a variable in no atom and not in the head only needs an object of its type (None if
+    there is none: the rule never fires); a body atom's variables found in no other atom and not in the head are
+    projected out, the atom replaced by an auxiliary one over the rest (`(#projK ?l) <- (at ?p ?l)`). Why:
+    transport's pick-up rule for `(capacity ?v ?s1)` joined every package at a location; its projection joins
+    each location once."""
+    head_vars = {x for x in head.args if x.startswith("?")}
+    kept = []
+    for v, t in variables:
+        if v in head_vars or any(v in a.args for a in body):
+            kept.append((v, t))
+        elif not objects_of_type.get(t):
+            return None
+    new_body = []
+    for i, atom in enumerate(body):
+        elsewhere = head_vars.union(*(a.args for j, a in enumerate(body) if j != i))
+        local = {x for x in atom.args if x.startswith("?") and x not in elsewhere}
+        if not local:
+            new_body.append(atom)
+            continue
+        rest = tuple(dict.fromkeys(x for x in atom.args if x.startswith("?") and x not in local))
+        typed = tuple((v, t) for v, t in variables if v in atom.args)  # the projected variables keep their types
+        key = (atom, typed, rest)
+        aux = projections.get(key)
+        if aux is None:
+            aux = projections[key] = Atom(f"{PROJECTED}{len(projections)}", rest)
+        new_body.append(aux)
+    names = {x for a in new_body for x in a.args} | head_vars
+    return tuple((v, t) for v, t in kept if v in names), tuple(new_body)
 
 
 MAX_DISJUNCTS = 16  # bodies per rule from splitting disjunctions; beyond, the disjunctions are left out
@@ -152,7 +195,7 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
     index = GrowingIndex(static_facts | init)
     typed = {t: set(objs) for t, objs in objects_of_type.items()}
     reached = set(init)
-    all_rules = rules(domain)
+    all_rules = rules(domain, objects_of_type)
     new: set[Fact] = set()
     for rule in all_rules:  # round 0: every binding of every rule, joined on what holds now
         for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}, (reached, new)):
@@ -174,7 +217,7 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
                     if b is not None:
                         for full in _join(index, typed, objects_of_type, rule, rule.plan(i), b, (reached, new)):
                             _derive(rule, full, reached, new)
-    return reached
+    return {f for f in reached if not f[0].startswith(PROJECTED)}
 
 
 def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict[str, list[str]], rule: _Rule,
