@@ -330,7 +330,7 @@ def test_reachability_grounding_keeps_exactly_the_reachable_actions(monkeypatch:
 CARRY = """(define (domain carry) (:requirements :typing)
  (:types vehicle package - thing  place size)
  (:predicates (at ?x - thing ?l - place) (in ?p - package ?v - vehicle) (road ?a ?b - place)
-  (cap ?v - vehicle ?s - size) (next ?a ?b - size) (seen ?l - place) (served ?l - place))
+  (cap ?v - vehicle ?s - size) (next ?a ?b - size) (seen ?l - place) (served ?l - place) (fast ?v) (broken ?v))
  (:action drive :parameters (?v - vehicle ?a ?b - place) :precondition (and (at ?v ?a) (road ?a ?b))
   :effect (and (not (at ?v ?a)) (at ?v ?b)))
  (:action load :parameters (?v - vehicle ?l - place ?p - package ?s1 ?s2 - size)
@@ -340,20 +340,22 @@ CARRY = """(define (domain carry) (:requirements :typing)
   :precondition (and (at ?v ?l) (in ?p ?v) (next ?s1 ?s2) (cap ?v ?s1))
   :effect (and (not (in ?p ?v)) (at ?p ?l) (cap ?v ?s2) (not (cap ?v ?s1))))
  (:action look :parameters (?x - package ?l - place ?w - vehicle) :precondition (at ?x ?l) :effect (seen ?l))
- (:action serve :parameters (?v - vehicle ?l ?m - place) :precondition (and (at ?v ?l) (seen ?m))
-  :effect (served ?l)))"""
+ (:action serve :parameters (?v - vehicle ?l ?m - place) :precondition (and (fast ?v) (at ?v ?l) (seen ?m))
+  :effect (served ?l))
+ (:action tow :parameters (?v ?l) :precondition (and (broken ?v) (at ?v ?l)) :effect (served ?l)))"""
 
 
 def test_projected_reachability_equals_the_relaxed_closure_of_every_action() -> None:
     """The fixpoint over projected rules (`(capacity ?v ?s1)` no longer joins every package at the place) reaches
     exactly the atoms that applying every ground action in the delete relaxation reaches; a projected variable keeps
-    its type (`look` needs a package at the place, not a vehicle), so `(seen l3)` stays out."""
+    its type (`look` needs a package at the place, not a vehicle), so `(seen l3)` stays out; a static unary atom
+    made a type (`(fast ?v)`: t1 only; `(broken ?v)`: no object) keeps `(served l3)` out."""
     from teriyaki.pddl.reachability import PROJECTED, reachable_atoms, rules
 
     problem = """(define (problem c) (:domain carry)
      (:objects t1 t2 - vehicle p1 p2 p3 - package l0 l1 l2 l3 l4 - place s0 s1 s2 - size)
      (:init (at t1 l0) (at t2 l3) (at p1 l0) (at p2 l1) (at p3 l4) (road l0 l1) (road l1 l2) (road l2 l1)
-      (road l3 l3) (cap t1 s2) (cap t2 s1) (next s0 s1) (next s1 s2))
+      (road l3 l3) (cap t1 s2) (cap t2 s1) (next s0 s1) (next s1 s2) (fast t1))
      (:goal (served l1)))"""
     domain = load_domain_text(CARRY)
     task = Task(domain, load_problem_text(problem, domain))
@@ -371,6 +373,7 @@ def test_projected_reachability_equals_the_relaxed_closure_of_every_action() -> 
                             task.objects_of_type)
     assert found == closure
     assert ("seen", "l4") in found and ("seen", "l3") not in found and ("served", "l2") in found
+    assert ("served", "l3") not in found
     assert ("at", "p1", "l2") in found and ("at", "p3", "l0") not in found and ("cap", "t2", "s0") not in found
 
 

@@ -86,8 +86,10 @@ def _positive(f: Formula) -> tuple[Atom, ...]:
     return tuple(c for c in conjuncts(f) if isinstance(c, Atom))
 
 
-def rules(domain: DomainModel, objects_of_type: dict[str, list[str]]) -> list[_Rule]:
-    """The rules of every add effect and axiom, one per head, each projected (`_project`); rules left with the same
+def rules(domain: DomainModel, objects_of_type: dict[str, list[str]],
+          unary: dict[str, set[str]] | None = None) -> list[_Rule]:
+    """The rules of every add effect and axiom, one per head, static unary atoms made types (`_unary_as_types`,
+    which adds those types to `objects_of_type`), each projected (`_project`); rules left with the same
     variables and body merged (a join stops once all its heads are known to hold). A precondition's top-level
     disjunction gives one body per disjunct, its equalities substituted (as FD splits actions into disjuncts):
     folding's second pass moves a node only to a neighbouring cell, not to every free one."""
@@ -95,6 +97,8 @@ def rules(domain: DomainModel, objects_of_type: dict[str, list[str]]) -> list[_R
     projections: dict[tuple, Atom] = {}
 
     def add(variables: tuple, body: tuple[Atom, ...], head: Atom) -> None:
+        if unary:
+            variables, body = _unary_as_types(variables, body, unary, objects_of_type)
         projected = _project(variables, body, head, objects_of_type, projections)
         if projected is not None:
             variables, body = projected
@@ -112,6 +116,34 @@ def rules(domain: DomainModel, objects_of_type: dict[str, list[str]]) -> list[_R
             add(axiom.parameters, tuple(_rename(a, subst) for a in atoms), _rename(head, subst))
     # each projection's rule: (#projK ?kept...) <- the atom it replaces, over that atom's variables
     return list(merged.values()) + [_Rule(typed, (source,), [aux]) for (source, typed, _), aux in projections.items()]
+
+
+def _unary_as_types(variables: tuple[tuple[str, str], ...], body: tuple[Atom, ...], unary: dict[str, set[str]],
+                    objects_of_type: dict[str, list[str]]) -> tuple[tuple[tuple[str, str], ...], tuple[Atom, ...]]:
+    """A static unary atom on a variable (`(truck ?t)`, the types of untyped STRIPS) taken out of the body and
+    made the variable's type (`#object:truck`, its objects added to `objects_of_type`). Why: a join then tests a
+    candidate's type as it binds it, instead of a step per candidate (logistics98 loads: every object at a place
+    was a candidate truck)."""
+    declared = {v for v, _ in variables}
+    restrict: dict[str, set[str]] = defaultdict(set)
+    kept = []
+    for a in body:
+        if a.pred in unary and len(a.args) == 1 and a.args[0] in declared:
+            restrict[a.args[0]].add(a.pred)
+        else:
+            kept.append(a)
+    if not restrict:
+        return variables, body
+    typed = []
+    for v, t in variables:
+        preds = restrict.get(v)
+        if preds:
+            name = f"#{t}:" + ":".join(sorted(preds))
+            if name not in objects_of_type:
+                objects_of_type[name] = [o for o in objects_of_type.get(t, ()) if all(o in unary[p] for p in preds)]
+            t = name
+        typed.append((v, t))
+    return tuple(typed), tuple(kept)
 
 
 PROJECTED = "#proj"  # the prefix of an auxiliary predicate (no PDDL name can start with "#")
@@ -193,9 +225,17 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
                     objects_of_type: dict[str, list[str]]) -> set[Fact]:
     """The fluent atoms reachable in the delete relaxation from `init` (fluent initial facts)."""
     index = GrowingIndex(static_facts | init)
+    unary: dict[str, set[str]] = defaultdict(set)
+    for f in static_facts:
+        if len(f) == 2:
+            unary[f[0]].add(f[1])
+    for pred, types in domain.predicates.items():  # a static unary predicate with no facts: an empty type
+        if len(types) == 1 and pred in static_preds:
+            unary.setdefault(pred, set())
+    objects_of_type = dict(objects_of_type)  # the rules' types are added to a copy
+    all_rules = rules(domain, objects_of_type, dict(unary))
     typed = {t: set(objs) for t, objs in objects_of_type.items()}
     reached = set(init)
-    all_rules = rules(domain, objects_of_type)
     new: set[Fact] = set()
     for rule in all_rules:  # round 0: every binding of every rule, joined on what holds now
         for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}, (reached, new)):
