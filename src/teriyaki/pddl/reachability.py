@@ -345,6 +345,20 @@ class ReachableJoin:
         """Whether any binding came from here (the grounding then depends on the initial state)."""
         return self.index is not None
 
+    def prune(self, actions: list, static_until: int, atoms: list[Fact]) -> list:
+        """`actions` without those of the first `static_until` (grounded on static joins before the fixpoint was
+        computed) that need an atom the relaxation cannot reach, renumbered. Why: once a task pays for the fixpoint,
+        every schema keeps only reachable actions (logistics98 prob16's loads, grounded first: 36,751 actions,
+        FD 5,928)."""
+        facts = self.index.facts if self.index is not None else set()
+        kept = [a for a in actions[:static_until] if all(atoms[i] in facts for i in a.pre_atoms)]
+        if len(kept) == static_until:
+            return actions
+        kept += actions[static_until:]
+        for i, a in enumerate(kept):
+            a.id = i
+        return kept
+
     def join(self, variables: tuple[tuple[str, str], ...], condition: Formula,
              fixed: dict[str, str]) -> Iterator[dict[str, str]]:
         if self.index is None:

@@ -312,10 +312,14 @@ class _GroundActions:
             grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
                                 task.init_only, join, reachable)
             actions = ActionGrounder(grounder, self.atom_id, _cost_function(task))
+            static_until = 0  # the actions grounded before the fixpoint was computed (on static joins only)
             for schema in task.domain.actions.values():
+                if not reachable.used:
+                    static_until = len(self.actions)
                 actions.ground(schema, self.actions)
             if reachable.used:
                 self.init = task.fluent_init
+                self.actions = reachable.prune(self.actions, static_until, self.atoms)
             elif stem:
                 save_grounding(stem, self.atoms, self.actions, time.perf_counter() - t0)
         self.axioms = None
