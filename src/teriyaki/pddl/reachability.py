@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import itertools
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
 from .grounding import StaticIndex, conjuncts
 from .lifted import Atom, DomainModel, Eq, Formula, Or
@@ -39,6 +39,18 @@ class GrowingIndex(StaticIndex):
             self._tables_of[pred].append((positions, table))
         return table.get(values, ())
 
+    def fanout(self, pred: str, positions: tuple[int, ...]) -> float:
+        """The mean number of `pred` facts per value of the arguments at `positions` (all of them when none)."""
+        facts = self._by_pred.get(pred, ())
+        if not facts:
+            return 0.0
+        if len(positions) == len(facts[0]):
+            return 0.5  # a test, not an enumeration: before any atom that can bind a variable
+        if not positions:
+            return float(len(facts))
+        self.lookup(pred, positions, ("",) * len(positions))  # builds the table
+        return len(facts) / len(self._cache[(pred, positions)])
+
     def add(self, fact: Fact) -> None:
         self.facts.add(fact)
         args = fact[1:]
@@ -57,10 +69,11 @@ class _Rule:
         self.variables, self.body, self.heads = variables, body, heads
         self.plans: dict[int, list] = {}
 
-    def plan(self, first: int, bound: frozenset[str] = frozenset()) -> list:
+    def plan(self, first: int, bound: frozenset[str] = frozenset(), fanout: Callable | None = None) -> list:
         """The join order for the body without atom `first` (-1: the whole body), its variables (and `bound`) bound
-        first: at each step the atom with the most arguments known; per step (pred, known positions, their terms,
-        new variables by position)."""
+        first: at each step the atom with the most arguments known, or with `fanout(pred, known positions)` the
+        one with the fewest facts expected per binding; per step (pred, known positions, their terms, new variables
+        by position)."""
         cached = self.plans.get(first)
         if cached is not None:
             return cached
@@ -70,7 +83,11 @@ class _Rule:
         rest = [a for i, a in enumerate(self.body) if i != first]
         steps = []
         while rest:
-            best = max(rest, key=lambda a: sum(1 for x in a.args if x in bound or not x.startswith("?")))
+            if fanout is None:
+                best = max(rest, key=lambda a: sum(1 for x in a.args if x in bound or not x.startswith("?")))
+            else:
+                best = min(rest, key=lambda a: fanout(a.pred, tuple(
+                    i for i, x in enumerate(a.args) if x in bound or not x.startswith("?"))))
             rest.remove(best)
             known = tuple(i for i, x in enumerate(best.args) if x in bound or not x.startswith("?"))
             fresh = tuple((i, x) for i, x in enumerate(best.args) if i not in known)
@@ -237,8 +254,10 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
     typed = {t: set(objs) for t, objs in objects_of_type.items()}
     reached = set(init)
     new: set[Fact] = set()
-    for rule in all_rules:  # round 0: every binding of every rule, joined on what holds now
-        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}, (reached, new)):
+    # Round 0: every binding of every rule, joined on what holds now; the join orders are fixed here, from the
+    # initial and static facts' numbers (recharging-robots p10: 695,529 lookups by arguments known, 244,718).
+    for rule in all_rules:
+        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1, fanout=index.fanout), {}, (reached, new)):
             _derive(rule, b, reached, new)
     while new:
         for f in new:
@@ -255,7 +274,8 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
                 for fact in delta[atom.pred]:
                     b = _unify(atom, fact, rule.variables, typed)
                     if b is not None:
-                        for full in _join(index, typed, objects_of_type, rule, rule.plan(i), b, (reached, new)):
+                        plan = rule.plan(i, fanout=index.fanout)
+                        for full in _join(index, typed, objects_of_type, rule, plan, b, (reached, new)):
                             _derive(rule, full, reached, new)
     return {f for f in reached if not f[0].startswith(PROJECTED)}
 
@@ -369,7 +389,11 @@ class ReachableJoin:
         rule = self.rules.get(key)
         if rule is None:
             rule = self.rules[key] = _Rule(variables, body, [])
-            rule.plan(-1, frozenset(fixed))  # compiled (and cached) with the fixed variables bound first
+            # compiled (and cached) with the fixed variables bound first, in the order the facts' numbers suggest
+            # (the fixpoint is complete here). Rovers hard p01: by arguments known, communicate_image_data joined
+            # each (rover, place, image) with every place visible from there before the lander's one place:
+            # these joins took 105 s, now 3.1 s (same 867,495 actions, the same loaded machine).
+            rule.plan(-1, frozenset(fixed), self.index.fanout)
         holds = all((a.pred, *a.args) in self.index.facts for a in _positive(condition)
                     if not any(x.startswith("?") for x in a.args))
         return _join(self.index, self.typed, self.objects_of_type, rule, rule.plan(-1), fixed) if holds else iter(())
