@@ -120,7 +120,8 @@ _TRANSLATE = ("import resource, runpy, sys\nsys.argv = ['translate', *sys.argv[1
               "    print('PEAK_KB', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, flush=True)")
 
 
-def measure_read(name: str, problem: Path, domain: Path | None, limit: float) -> list[dict]:
+def measure_read(name: str, problem: Path, domain: Path | None, limit: float, fd: bool = True) -> list[dict]:
+    """Our read + ground row, then FD's translator's (unless `fd` is false: `--ours-only`)."""
     rows = []
     base = {"task": name}
     if domain is None:
@@ -136,6 +137,8 @@ def measure_read(name: str, problem: Path, domain: Path | None, limit: float) ->
         except json.JSONDecodeError:
             row["error"] = ("memory limit" if "MemoryError" in out else last[-200:]) or f"exit {code}"
     rows.append(row)
+    if not fd:
+        return rows
     with tempfile.TemporaryDirectory() as tmp:
         sas = Path(tmp) / "output.sas"
         code, out, seconds = run_child([sys.executable, "-c", _TRANSLATE, str(domain), str(problem), "--sas-file",
@@ -154,6 +157,11 @@ def measure_read(name: str, problem: Path, domain: Path | None, limit: float) ->
             row["operators"] = int(ops.group(1)) if ops else None
         rows.append(row)
     return rows
+
+
+def measure_read_ours(name: str, problem: Path, domain: Path | None, limit: float) -> list[dict]:
+    """Our read + ground row only (a plain function, so Ray can ship it)."""
+    return measure_read(name, problem, domain, limit, fd=False)
 
 
 # ---------------------------------------------------------------- plans: lama-first and our ff, VAL on each
@@ -254,7 +262,8 @@ def run(kind: str, args: argparse.Namespace) -> None:
     path = OUT / (f"{kind}.jsonl" if args.tasks == "suite" else f"{kind}_{args.tasks}.jsonl")
     commit = head_commit()
     done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"), newest=True)
-            if (not args.rerun or r.get("commit") == commit)
+            if (not args.ours_only or r.get("tool") == "teriyaki")
+            and (not args.rerun or r.get("commit") == commit)
             and not (args.rerun_before and _older(r.get("commit"), args.rerun_before))}
     chosen = {"suite": tasks, "ipc2023-hard": ipc2023_hard_tasks}[args.tasks](
         args.every, args.domains.split(",") if args.domains else None)
@@ -262,6 +271,8 @@ def run(kind: str, args: argparse.Namespace) -> None:
         chosen = [t for i, t in enumerate(chosen) if i == 0 or t[0].split("/")[0] != chosen[i - 1][0].split("/")[0]]
     todo = _round_robin([t for t in chosen if t[0] not in done])
     measure = {"read": measure_read, "plan": measure_plan, "frontends": measure_frontends}[kind]
+    if args.ours_only:  # FD's rows stand; ours re-measured on this code
+        measure = measure_read_ours
     print(f"{len(todo)} tasks to run ({len(done)} done)", file=sys.stderr)
     if args.executor == "ray":
         import ray  # noqa: PLC0415
@@ -323,6 +334,7 @@ def main(argv: list[str] | None = None) -> None:
                     help="re-run tasks whose rows come from commits before COMMIT (the same code since)")
     ap.add_argument("--tasks", choices=["suite", "ipc2023-hard"], default="suite",
                     help="the suite, or the IPC 2023 learning track's hard test tasks (rows: KIND_TASKS.jsonl)")
+    ap.add_argument("--ours-only", action="store_true", help="read: measure only our engine (FD's rows stand)")
     ap.add_argument("--executor", choices=["local", "ray"], default="local")
     ap.add_argument("--ray-address", default=None)
     args = ap.parse_args(argv)
