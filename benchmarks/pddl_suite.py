@@ -261,10 +261,14 @@ def run(kind: str, args: argparse.Namespace) -> None:
     OUT.mkdir(parents=True, exist_ok=True)
     path = OUT / (f"{kind}.jsonl" if args.tasks == "suite" else f"{kind}_{args.tasks}.jsonl")
     commit = head_commit()
-    done = {r["task"] for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"), newest=True)
-            if (not args.ours_only or r.get("tool") == "teriyaki")
-            and (not args.rerun or r.get("commit") == commit)
-            and not (args.rerun_before and _older(r.get("commit"), args.rerun_before))}
+    measured: dict[str, set] = {}  # task -> the tools (planners) whose newest row counts as done
+    for r in load_results(path, key=("task", "planner" if kind == "plan" else "tool"), newest=True):
+        if (not args.rerun or r.get("commit") == commit) and not (
+                args.rerun_before and _older(r.get("commit"), args.rerun_before)):
+            measured.setdefault(r["task"], set()).add(r.get("tool") or r.get("planner"))
+    # read: done when each tool it runs has its row (a task measured `--ours-only` still lacks FD's)
+    needed = ({"teriyaki"} if args.ours_only else {"teriyaki", "fd"}) if kind == "read" else set()
+    done = {t for t, tools in measured.items() if needed <= tools}
     chosen = {"suite": tasks, "ipc2023-hard": ipc2023_hard_tasks}[args.tasks](
         args.every, args.domains.split(",") if args.domains else None)
     if kind == "frontends" or args.first:  # the first task of each domain
