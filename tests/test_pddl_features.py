@@ -329,18 +329,20 @@ def test_reachability_grounding_keeps_exactly_the_reachable_actions(monkeypatch:
 
 def test_once_reachability_is_computed_every_schema_keeps_only_reachable_actions(
         monkeypatch: pytest.MonkeyPatch) -> None:
-    """`peek` (980 static bindings, grounded first, on static joins) is pruned to the agent's component too once
-    `hop` (21,620) has paid for the fixpoint; the ids stay 0..n-1 and ff still finds a valid plan."""
+    """`peek` and `look` (980 static bindings each, grounded before and after `hop`, on static joins) are pruned to
+    the agent's component too once `hop` (21,620) has paid for the fixpoint; the ids stay 0..n-1 and ff still finds
+    a valid plan."""
     monkeypatch.setenv("TERIYAKI_CACHE_DIR", "off")
     peek = "(:action peek :parameters (?a ?b) :precondition (and (link ?a ?b) (at ?a)) :effect (visited ?b))"
-    domain_text = HOPS.replace("(:action hop", peek + "\n (:action hop")
+    domain_text = HOPS.replace("(:action hop", peek + "\n (:action hop")[:-1] + peek.replace("peek", "look") + ")"
     d = load_domain_text(domain_text)
     task = Task(d, load_problem_text(_hops_problem((25, 20)), d))
     first = {f"n{i}" for i in range(25)}
-    peeks = [a for a in task.actions if a.name == "peek"]
-    assert len(peeks) == 25 * 24 and all(set(a.args) <= first for a in peeks)
+    for name in ("peek", "look"):  # grounded before and after `hop`
+        peeks = [a for a in task.actions if a.name == name]
+        assert len(peeks) == 25 * 24 and all(set(a.args) <= first for a in peeks)
     assert [a.id for a in task.actions] == list(range(len(task.actions)))
-    assert len(task.actions) == 25 * 24 + 25 * 24 * 24
+    assert len(task.actions) == 2 * 25 * 24 + 25 * 24 * 24
     plan = PLANNERS["ff"](task, time_limit=30).plan
     assert plan is not None and validate(task, plan).valid
 

@@ -24,8 +24,6 @@ from .lifted import And, Atom, Eq, Formula, Not, Or, Quantified
 class BindingSource(Protocol):
     """Where bindings come from once static joins leave too many (reachability.ReachableJoin)."""
 
-    used: bool  # whether its fixpoint has been computed
-
     def join(self, variables: tuple[tuple[str, str], ...], condition: Formula,
              fixed: dict[str, str]) -> Iterator[dict[str, str]]: ...
 
@@ -123,9 +121,6 @@ class Grounder:
             found = self._with_aliases(found, aliases, dict(variables))
         if self.reachable is None:
             yield from found
-            return
-        if self.reachable.used:  # the fixpoint is paid for: every later schema keeps only reachable bindings
-            yield from self.reachable.join(variables, condition, fixed)
             return
         first: list[Binding] = []
         for b in found:

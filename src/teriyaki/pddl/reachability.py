@@ -359,28 +359,34 @@ class ReachableJoin:
         self.typed = {t: set(objs) for t, objs in objects_of_type.items()}
         self.index: GrowingIndex | None = None
         self.rules: dict[tuple, _Rule] = {}
+        self.joins = 0  # calls of `join`: which schemas were grounded on static joins alone
 
     @property
     def used(self) -> bool:
         """Whether any binding came from here (the grounding then depends on the initial state)."""
         return self.index is not None
 
-    def prune(self, actions: list, static_until: int, atoms: list[Fact]) -> list:
-        """`actions` without those of the first `static_until` (grounded on static joins before the fixpoint was
-        computed) that need an atom the relaxation cannot reach, renumbered. Why: once a task pays for the fixpoint,
-        every schema keeps only reachable actions (logistics98 prob16's loads, grounded first: 36,751 actions,
-        FD 5,928)."""
+    def prune(self, actions: list, static: list[tuple[int, int]], atoms: list[Fact]) -> list:
+        """`actions` without those in the `static` ranges (schemas grounded on static joins alone, their bindings
+        fewer than REACHABILITY_AFTER) that need an atom the relaxation cannot reach, renumbered. Why: once a task
+        pays for the fixpoint, every schema keeps only reachable actions (logistics98 prob26: 50,746 actions,
+        25,038 pruned so; FD's translator 23,508)."""
         facts = self.index.facts if self.index is not None else set()
-        kept = [a for a in actions[:static_until] if all(atoms[i] in facts for i in a.pre_atoms)]
-        if len(kept) == static_until:
+        kept, end = [], 0
+        for start, stop in static:
+            kept += actions[end:start]
+            kept += [a for a in actions[start:stop] if all(atoms[i] in facts for i in a.pre_atoms)]
+            end = stop
+        kept += actions[end:]
+        if len(kept) == len(actions):
             return actions
-        kept += actions[static_until:]
         for i, a in enumerate(kept):
             a.id = i
         return kept
 
     def join(self, variables: tuple[tuple[str, str], ...], condition: Formula,
              fixed: dict[str, str]) -> Iterator[dict[str, str]]:
+        self.joins += 1
         if self.index is None:
             static_facts = self.args[2]
             self.index = GrowingIndex(static_facts | reachable_atoms(*self.args))

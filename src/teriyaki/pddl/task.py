@@ -312,14 +312,15 @@ class _GroundActions:
             grounder = Grounder(task.static_predicates, self.static_index, task.objects_of_type, self.atom_id,
                                 task.init_only, join, reachable)
             actions = ActionGrounder(grounder, self.atom_id, _cost_function(task))
-            static_until = 0  # the actions grounded before the fixpoint was computed (on static joins only)
+            static = []  # the ranges of actions of schemas grounded on static joins alone
             for schema in task.domain.actions.values():
-                if not reachable.used:
-                    static_until = len(self.actions)
+                start, joins = len(self.actions), reachable.joins
                 actions.ground(schema, self.actions)
+                if reachable.joins == joins:
+                    static.append((start, len(self.actions)))
             if reachable.used:
                 self.init = task.fluent_init
-                self.actions = reachable.prune(self.actions, static_until, self.atoms)
+                self.actions = reachable.prune(self.actions, static, self.atoms)
             elif stem:
                 save_grounding(stem, self.atoms, self.actions, time.perf_counter() - t0)
         self.axioms = None
