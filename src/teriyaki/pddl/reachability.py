@@ -271,12 +271,15 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
             for i, atom in enumerate(rule.body):
                 if atom.pred in static_preds or atom.pred not in delta:
                     continue
+                plan = rule.plan(i, fanout=index.fanout)
                 for fact in delta[atom.pred]:
                     b = _unify(atom, fact, rule.variables, typed)
-                    if b is not None:
-                        plan = rule.plan(i, fanout=index.fanout)
-                        for full in _join(index, typed, objects_of_type, rule, plan, b, (reached, new)):
-                            _derive(rule, full, reached, new)
+                    if b is None:
+                        continue
+                    if plan[2][0] and _known(rule, b, reached, new):
+                        continue  # the new fact binds the heads, all known already (ferry: 135,981 such facts)
+                    for full in _join(index, typed, objects_of_type, rule, plan, b, (reached, new)):
+                        _derive(rule, full, reached, new)
     return {f for f in reached if not f[0].startswith(PROJECTED)}
 
 
@@ -339,6 +342,15 @@ def _unify(atom: Atom, fact: Fact, variables: tuple[tuple[str, str], ...], typed
         elif x != value:
             return None
     return b
+
+
+def _known(rule: _Rule, b: dict[str, str], reached: set[Fact], new: set[Fact]) -> bool:
+    """Whether every head of the rule under `b` has been derived."""
+    for head in rule.heads:
+        fact = (head.pred, *(b.get(x, x) for x in head.args))
+        if fact not in reached and fact not in new:
+            return False
+    return True
 
 
 def _derive(rule: _Rule, b: dict[str, str], reached: set[Fact], new: set[Fact]) -> None:
