@@ -254,10 +254,11 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
     typed = {t: set(objs) for t, objs in objects_of_type.items()}
     reached = set(init)
     new: set[Fact] = set()
-    # Round 0: every binding of every rule, joined on what holds now; the join orders are fixed here, from the
-    # initial and static facts' numbers (recharging-robots p10: 695,529 lookups by arguments known, 244,718).
+    # Round 0: every binding of every rule, joined on what holds now. The join orders go by the arguments known
+    # (fixed here); the facts' fan-out, good once they are complete (ReachableJoin), misleads here, where fluent
+    # facts are few at first: sokoban hard p07's fixpoint took 7.1 s by arguments known, over 45 s by fan-out.
     for rule in all_rules:
-        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1, fanout=index.fanout), {}, (reached, new)):
+        for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}, (reached, new)):
             _derive(rule, b, reached, new)
     while new:
         for f in new:
@@ -271,7 +272,7 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
             for i, atom in enumerate(rule.body):
                 if atom.pred in static_preds or atom.pred not in delta:
                     continue
-                plan = rule.plan(i, fanout=index.fanout)
+                plan = rule.plan(i)
                 for fact in delta[atom.pred]:
                     b = _unify(atom, fact, rule.variables, typed)
                     if b is None:
