@@ -342,6 +342,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--executor", choices=["local", "ray"], default="local")
     ap.add_argument("--ray-address", default=None)
     args = ap.parse_args(argv)
+    if args.ours_only and args.kind != "read":
+        ap.error("--ours-only applies to `read` only")
     if args.kind == "table":
         from pddl_suite_table import write_table  # noqa: PLC0415
 

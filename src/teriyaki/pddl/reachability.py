@@ -292,16 +292,10 @@ def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict
     steps, free, settled = plan
     types = dict(rule.variables)
     heads = rule.heads if known is not None else ()
-
-    def holds_already(b: dict[str, str]) -> bool:
-        for head in heads:
-            fact = (head.pred, *(b.get(x, x) for x in head.args))
-            if fact not in known[0] and fact not in known[1]:
-                return False
-        return True
+    reached, new = known if known is not None else (set(), set())
 
     def walk(k: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
-        if heads and settled[k] and holds_already(b):
+        if heads and settled[k] and _known(rule, b, reached, new):
             return
         if k == len(steps):
             if not free:
