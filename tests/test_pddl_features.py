@@ -369,7 +369,8 @@ def test_projected_reachability_equals_the_relaxed_closure_of_every_action() -> 
     """The fixpoint over projected rules (`(capacity ?v ?s1)` no longer joins every package at the place) reaches
     exactly the atoms that applying every ground action in the delete relaxation reaches; a projected variable keeps
     its type (`look` needs a package at the place, not a vehicle), so `(seen l3)` stays out; a static unary atom
-    made a type (`(fast ?v)`: t1 only; `(broken ?v)`: no object) keeps `(served l3)` out."""
+    made a type (`(fast ?v)`: t1 only; `(broken ?v)`: no object) keeps `(served l3)` out; rules of more than two
+    atoms split into pairs (`_split`) reach the same."""
     from teriyaki.pddl.reachability import PROJECTED, reachable_atoms, rules
 
     problem = """(define (problem c) (:domain carry)
@@ -380,6 +381,8 @@ def test_projected_reachability_equals_the_relaxed_closure_of_every_action() -> 
     domain = load_domain_text(CARRY)
     task = Task(domain, load_problem_text(problem, domain))
     assert any(a.pred.startswith(PROJECTED) for r in rules(domain, task.objects_of_type) for a in r.body)
+    split = [r for r in rules(domain, task.objects_of_type) if any(h.pred.startswith(PROJECTED + "j") for h in r.heads)]
+    assert split and all(len(r.body) <= 2 for r in split)  # load's four atoms, joined two at a time
     closure = set(task.facts(task.init))  # the delete relaxation, over the full static grounding
     grew = True
     while grew:

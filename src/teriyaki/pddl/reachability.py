@@ -132,7 +132,53 @@ def rules(domain: DomainModel, objects_of_type: dict[str, list[str]],
             head = Atom(axiom.pred, tuple(v for v, _ in axiom.parameters))
             add(axiom.parameters, tuple(_rename(a, subst) for a in atoms), _rename(head, subst))
     # each projection's rule: (#projK ?kept...) <- the atom it replaces, over that atom's variables
-    return list(merged.values()) + [_Rule(typed, (source,), [aux]) for (source, typed, _), aux in projections.items()]
+    out = [_Rule(typed, (source,), [aux]) for (source, typed, _), aux in projections.items()]
+    joins: dict[tuple, Atom] = {}
+    for rule in merged.values():
+        out += _split(rule, joins)
+    return out
+
+
+def _split(rule: _Rule, joins: dict[tuple, Atom]) -> list[_Rule]:
+    """The rule as a chain of rules of at most two body atoms, as Fast Downward's translator splits its rules (a
+    greedy join order): while more than two atoms remain, the pair whose join needs the fewest variables kept
+    (those of the heads and the other atoms), a filter of one of the two before a new relation, sharing the most,
+    becomes an auxiliary atom with its own rule. Why: joined whole, each new fact redid the join of the atoms it
+    does not touch; sokoban's push rule joined every new `(at ?b ?bloc)` with the robot's places and the adjacency
+    again (hard p07: 2.2 M join steps, fixpoint 7.6 s), split it meets one auxiliary relation (the cells a stone
+    can be pushed to from ?bloc; 4.4 s)."""
+    body = list(rule.body)
+    head_vars = {x for h in rule.heads for x in h.args if x.startswith("?")}
+    if len(body) <= 2 or any({x for x in h.args if x.startswith("?")} != head_vars for h in rule.heads):
+        # Heads over different variables (pipesworld's push-start: 4 heads, 6 variables) keep them all, so that
+        # the pairs' relations grow (p30: fixpoint 0.14 -> 0.9 s split); that rule is joined whole as before.
+        return [rule]
+    types = dict(rule.variables)
+    out = []
+    while len(body) > 2:
+        best = None
+        for i, j in itertools.combinations(range(len(body)), 2):
+            a, b = body[i], body[j]
+            needed = head_vars.union(*(body[k].args for k in range(len(body)) if k not in (i, j)))
+            union = list(dict.fromkeys(x for x in a.args + b.args if x.startswith("?")))
+            kept = tuple(x for x in union if x in needed)
+            shared = len({x for x in a.args if x.startswith("?")} & {x for x in b.args if x.startswith("?")})
+            grows = not (set(kept) <= set(a.args) or set(kept) <= set(b.args))  # not a filter of one of the two
+            cost = (len(kept), grows, -shared)
+            if best is None or cost < best[0]:
+                best = (cost, i, j, kept, union)
+        _, i, j, kept, union = best
+        pair = (body[i], body[j])
+        typed = tuple((v, types[v]) for v in union)
+        key = (pair, typed, kept)
+        aux = joins.get(key)
+        if aux is None:
+            aux = joins[key] = Atom(f"{PROJECTED}j{len(joins)}", kept)
+            out.append(_Rule(typed, pair, [aux]))
+        body = [a for k, a in enumerate(body) if k not in (i, j)] + [aux]
+    names = {x for a in body for x in a.args} | head_vars
+    out.append(_Rule(tuple((v, t) for v, t in rule.variables if v in names), tuple(body), rule.heads))
+    return out
 
 
 def _unary_as_types(variables: tuple[tuple[str, str], ...], body: tuple[Atom, ...], unary: dict[str, set[str]],
