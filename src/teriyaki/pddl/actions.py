@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Callable
 
-from .grounding import GFALSE, GTRUE, Grounder, _and, conjuncts, evaluate
+from .grounding import GFALSE, GTRUE, Grounder, conjuncts, evaluate
 from .lifted import TRUE, ActionSchema, Atom, Effect, Eq, Formula, Not, Quantified
 
 MASK_CACHE_BITS = 1 << 14  # masks of atoms below this index are kept on the action (<= 2 KiB each)
@@ -140,16 +140,21 @@ class ActionGrounder:
 
     def _ground_strips(self, schema: ActionSchema, compiled: tuple, actions: list[GroundAction]) -> None:
         """Preconditions a conjunction of literals, effects plain atoms: no formula walk per binding. Atoms
-        are interned in the order the general path interns them (same atom table, same action ids)."""
+        are interned in the order the general path interns them (same atom table, same action ids). Written for
+        speed (rovers hard p01: 867,495 actions): atoms built by `map(b.get, args, args)`, the precondition's
+        conjunction and the action's slots set here, not through `_and` and `GroundAction.__init__`."""
         literals, adds, dels = compiled
-        static, atom_id, params = self.g.static.facts, self.atom_id, [p for p, _ in schema.parameters]
+        static, atom_id, cost_of, name = self.g.static.facts, self.atom_id, self.cost_of, schema.name
+        params = tuple(p for p, _ in schema.parameters)
+        new_action = GroundAction.__new__
         for b in self.g.bindings(schema.parameters, schema.precondition, {}):
+            get = b.get
             parts = []
             for kind, negated, pred, args in literals:
                 if kind == "eq":
-                    holds = b.get(args[0], args[0]) == b.get(args[1], args[1])
+                    holds = get(args[0], args[0]) == get(args[1], args[1])
                 else:
-                    atom = (pred, *[b.get(a, a) for a in args])
+                    atom = (pred, *map(get, args, args))
                     if kind == "atom":
                         i = atom_id(atom)
                         parts.append(("not", ("atom", i)) if negated else ("atom", i))
@@ -158,13 +163,23 @@ class ActionGrounder:
                 if holds == negated:
                     break
             else:
-                cost = self.cost_of(schema, b)
+                cost = cost_of(schema, b)
                 if cost is None:
                     continue
-                add = sorted({atom_id((p, *[b.get(a, a) for a in args])) for p, args in adds})
-                delete = sorted({atom_id((p, *[b.get(a, a) for a in args])) for p, args in dels})
-                actions.append(GroundAction(len(actions), schema.name, tuple(b[p] for p in params), _and(parts),
-                                            tuple(add), tuple(delete), [], cost))
+                add = tuple(sorted({atom_id((p, *map(get, args, args))) for p, args in adds}))
+                delete = tuple(sorted({atom_id((p, *map(get, args, args))) for p, args in dels}))
+                if len(parts) > 1:  # as `_and` has it
+                    pre, parts = ("and", tuple(dict.fromkeys(parts))), list(dict.fromkeys(parts))
+                else:
+                    pre = parts[0] if parts else GTRUE
+                a = new_action(GroundAction)
+                a.id, a.name, a.args, a.cost = len(actions), name, tuple(map(b.__getitem__, params)), cost
+                a.pre_formula = pre
+                a.pre_atoms = tuple(c[1] for c in parts if c[0] == "atom")
+                a.plain = len(a.pre_atoms) == len(parts)
+                a.add_atoms, a.del_atoms, a.cond_effects = add, delete, []
+                a._trigger_mask, a._triggered, a._always = 0, {}, []
+                actions.append(a)
 
     def _ground_general(self, schema: ActionSchema, actions: list[GroundAction]) -> None:
         g = self.g

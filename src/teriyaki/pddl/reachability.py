@@ -32,12 +32,16 @@ class GrowingIndex(StaticIndex):
 
     def lookup(self, pred: str, positions: tuple[int, ...], values: tuple[str, ...]) -> list[tuple[str, ...]]:
         """The argument tuples of `pred` facts with `values` at `positions`."""
+        return self.table(pred, positions).get(values, ())
+
+    def table(self, pred: str, positions: tuple[int, ...]) -> dict[tuple[str, ...], list[tuple[str, ...]]]:
+        """The `pred` facts by their values at `positions`, kept up to date as facts are added."""
         table = self._cache.get((pred, positions))
         if table is None:
-            self.match(pred, tuple(zip(positions, values)))  # builds the table
+            self.match(pred, tuple((p, "") for p in positions))  # builds the table
             table = self._cache[(pred, positions)]
             self._tables_of[pred].append((positions, table))
-        return table.get(values, ())
+        return table
 
     def fanout(self, pred: str, positions: tuple[int, ...]) -> float:
         """The mean number of `pred` facts per value of the arguments at `positions` (all of them when none)."""
@@ -335,29 +339,32 @@ def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict
           ) -> Iterator[dict[str, str]]:
     """The bindings extending `binding` under which the plan's atoms are facts of the index. With `known` (facts
     reached and facts new this round), a branch stops as soon as the rule's head is bound and among them."""
-    steps, free, settled = plan
+    steps, free, settled = plan[:3]
     types = dict(rule.variables)
     heads = rule.heads if known is not None else ()
     reached, new = known if known is not None else (set(), set())
+    tables = _tables(plan, index, typed, types)
+    n = len(steps)
 
     def walk(k: int, b: dict[str, str]) -> Iterator[dict[str, str]]:
         if heads and settled[k] and _known(rule, b, reached, new):
             return
-        if k == len(steps):
+        if k == n:
             if not free:
                 yield b
                 return
             for values in itertools.product(*(objects_of_type.get(types[v], ()) for v in free)):
                 yield {**b, **dict(zip(free, values))}
             return
-        pred, known_positions, terms, fresh = steps[k]
-        for args in index.lookup(pred, known_positions, tuple(b.get(x, x) for x in terms)):
-            nb = dict(b)
-            for i, x in fresh:
+        table, terms, fresh = tables[k]
+        get = b.get
+        for args in table.get(tuple(map(get, terms, terms)), ()):
+            nb = b.copy()
+            for i, x, allowed in fresh:
                 value = args[i]
                 old = nb.get(x)
                 if old is None:
-                    if value not in typed.get(types.get(x, "object"), ()):
+                    if value not in allowed:
                         break
                     nb[x] = value
                 elif old != value:
@@ -366,6 +373,20 @@ def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict
                 yield from walk(k + 1, nb)
 
     return walk(0, binding)
+
+
+def _tables(plan: list, index: GrowingIndex, typed: dict[str, set[str]], types: dict[str, str]) -> list[tuple]:
+    """Per step of the plan, its index table and its new variables with the objects their types allow, kept on the
+    plan for the index it was made for. Why: the fixpoint joins each rule once per new fact (sokoban hard p07:
+    330,000 joins), and looking the tables up each time was a third of the join's time."""
+    if len(plan) == 4 and plan[3][0] is index:
+        return plan[3][1]
+    tables = [(index.table(pred, positions), terms,
+               tuple((i, x, typed.get(types.get(x, "object"), ())) for i, x in fresh))
+              for pred, positions, terms, fresh in plan[0]]
+    del plan[3:]
+    plan.append((index, tables))
+    return tables
 
 
 def _unify(atom: Atom, fact: Fact, variables: tuple[tuple[str, str], ...], typed: dict[str, set[str]]) -> dict | None:

@@ -334,7 +334,11 @@ class _GroundActions:
         self.successor_cache: dict[int, tuple[int, ...]] = {}
 
     def atom_id(self, atom: tuple[str, ...]) -> int:
-        return _intern(self.atoms, self.atom_index, atom)
+        i = self.atom_index.get(atom)  # `_intern` written out: called once per atom of every ground action
+        if i is None:
+            i = self.atom_index[atom] = len(self.atoms)
+            self.atoms.append(atom)
+        return i
 
 
 def atom_ids(mask: int) -> list[int]:
