@@ -368,15 +368,16 @@ CARRY = """(define (domain carry) (:requirements :typing)
 def test_projected_reachability_equals_the_relaxed_closure_of_every_action() -> None:
     """The fixpoint over projected rules (`(capacity ?v ?s1)` no longer joins every package at the place) reaches
     exactly the atoms that applying every ground action in the delete relaxation reaches; a projected variable keeps
-    its type (`look` needs a package at the place, not a vehicle), so `(seen l3)` stays out; a static unary atom
+    its type (`look` needs a package at the place, not a vehicle), so `(seen l3)` and `(seen l5)` (a place t2 reaches
+    in the first round, a fact the compiled rules check, `_Trigger`) stay out; a static unary atom
     made a type (`(fast ?v)`: t1 only; `(broken ?v)`: no object) keeps `(served l3)` out; rules of more than two
     atoms split into pairs (`_split`) reach the same."""
     from teriyaki.pddl.reachability import PROJECTED, reachable_atoms, rules
 
     problem = """(define (problem c) (:domain carry)
-     (:objects t1 t2 - vehicle p1 p2 p3 - package l0 l1 l2 l3 l4 - place s0 s1 s2 - size)
+     (:objects t1 t2 - vehicle p1 p2 p3 - package l0 l1 l2 l3 l4 l5 - place s0 s1 s2 - size)
      (:init (at t1 l0) (at t2 l3) (at p1 l0) (at p2 l1) (at p3 l4) (road l0 l1) (road l1 l2) (road l2 l1)
-      (road l3 l3) (cap t1 s2) (cap t2 s1) (next s0 s1) (next s1 s2) (fast t1))
+      (road l3 l3) (road l3 l5) (cap t1 s2) (cap t2 s1) (next s0 s1) (next s1 s2) (fast t1))
      (:goal (served l1)))"""
     domain = load_domain_text(CARRY)
     task = Task(domain, load_problem_text(problem, domain))
@@ -397,6 +398,7 @@ def test_projected_reachability_equals_the_relaxed_closure_of_every_action() -> 
     assert found == closure
     assert ("seen", "l4") in found and ("seen", "l3") not in found and ("served", "l2") in found
     assert ("served", "l3") not in found
+    assert ("at", "t2", "l5") in found and ("seen", "l5") not in found  # a new fact's own types checked too
     assert ("at", "p1", "l2") in found and ("at", "p3", "l0") not in found and ("cap", "t2", "s0") not in found
 
 

@@ -310,6 +310,7 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
     for rule in all_rules:
         for b in _join(index, typed, objects_of_type, rule, rule.plan(-1), {}, (reached, new)):
             _derive(rule, b, reached, new)
+    triggers: dict[tuple[int, int], _Trigger | None] = {}
     while new:
         for f in new:
             index.add(f)
@@ -321,6 +322,13 @@ def reachable_atoms(domain: DomainModel, static_preds: set[str], static_facts: s
         for rule in all_rules:
             for i, atom in enumerate(rule.body):
                 if atom.pred in static_preds or atom.pred not in delta:
+                    continue
+                key = (id(rule), i)
+                if key not in triggers:
+                    triggers[key] = _Trigger.of(rule, i, index, typed)
+                trigger = triggers[key]
+                if trigger is not None:
+                    trigger.fire(delta[atom.pred], reached, new)
                     continue
                 plan = rule.plan(i)
                 for fact in delta[atom.pred]:
@@ -373,6 +381,101 @@ def _join(index: GrowingIndex, typed: dict[str, set[str]], objects_of_type: dict
                 yield from walk(k + 1, nb)
 
     return walk(0, binding)
+
+
+class _Trigger:
+    """A rule of one or two body atoms compiled for the facts of one of them (the trigger): the checks on a fact's
+    arguments (constants, repeated variables, types), the other atom's index table and the key into it, the new
+    variables' checks, and each head as argument sources (0: the fact, 1: the other atom's match, 2: a constant).
+    Why: after `_split` nearly every rule is such a pair, and the generic join (a binding dict per fact, a generator
+    per step) was most of the fixpoint's time (sokoban hard p07: 4.2 -> 2.5 s)."""
+
+    __slots__ = ("checks", "table", "key", "fresh", "heads", "settled")
+
+    @classmethod
+    def of(cls, rule: _Rule, i: int, index: GrowingIndex, typed: dict[str, set[str]]) -> _Trigger | None:
+        """The compiled trigger, or None where the generic join is needed (more than two atoms, a head variable
+        in no atom)."""
+        if len(rule.body) > 2:
+            return None
+        types = dict(rule.variables)
+        slot: dict[str, tuple[int, object]] = {}
+        self = cls()
+        self.checks = []  # (position, kind, value): kind 0 constant, 1 equal to position, 2 allowed objects
+        for p, x in enumerate(rule.body[i].args):
+            if not x.startswith("?"):
+                self.checks.append((p, 0, x))
+            elif x in slot:
+                self.checks.append((p, 1, slot[x][1]))
+            else:
+                slot[x] = (0, p)
+                self.checks.append((p, 2, typed.get(types.get(x, "object"), ())))
+        self.table, self.key, self.fresh = None, (), []
+        if len(rule.body) == 2:
+            other = rule.body[1 - i]
+            positions, key = [], []
+            for p, x in enumerate(other.args):
+                if not x.startswith("?") or x in slot:
+                    positions.append(p)
+                    key.append(slot.get(x, (2, x)) if x.startswith("?") else (2, x))
+                elif any(x == other.args[q] for q in range(p) if q not in positions):
+                    self.fresh.append((p, 1, other.args.index(x)))
+                else:
+                    self.fresh.append((p, 2, typed.get(types.get(x, "object"), ())))
+            for p, x in enumerate(other.args):
+                if x.startswith("?") and x not in slot:
+                    slot[x] = (1, p)
+            self.table, self.key = index.table(other.pred, tuple(positions)), tuple(key)
+        heads = []
+        for h in rule.heads:
+            if any(x.startswith("?") and x not in slot for x in h.args):
+                return None  # a head variable ranging over its type: the generic join enumerates it
+            heads.append((h.pred, tuple(slot[x] if x.startswith("?") else (2, x) for x in h.args)))
+        self.heads = heads
+        everything = len(typed.get("object", ()))
+        self.checks = [c for c in self.checks if c[1] != 2 or len(c[2]) < everything]  # `object`: no test
+        self.fresh = [c for c in self.fresh if c[1] != 2 or len(c[2]) < everything]
+        self.settled = all(src != 1 for _, spec in heads for src, _ in spec)  # the fact alone binds the heads
+        return self
+
+    def fire(self, facts: list[Fact], reached: set[Fact], new: set[Fact]) -> None:
+        """Derive the heads of every match of each of these (new) facts."""
+        checks = self.checks
+        for fact in facts:
+            vals = fact[1:]
+            for p, kind, v in checks:
+                if kind == 2:
+                    if vals[p] not in v:
+                        break
+                elif vals[p] != (v if kind == 0 else vals[v]):
+                    break
+            else:
+                self._matches(vals, reached, new)
+
+    def _matches(self, vals: tuple[str, ...], reached: set[Fact], new: set[Fact]) -> None:
+        """Derive the heads of every match of a fact (its arguments `vals`) that passed the checks."""
+        table, heads = self.table, self.heads
+        if self.settled:
+            facts_of = [(pred, *[vals[q] if src == 0 else q for src, q in spec]) for pred, spec in heads]
+            if all(f in reached or f in new for f in facts_of):
+                return  # the fact binds the heads, all known already (ferry: 135,981 such facts)
+            if table is None:
+                new.update(f for f in facts_of if f not in reached)
+                return
+        if table is None:
+            for pred, spec in heads:
+                f = (pred, *[vals[q] if src == 0 else q for src, q in spec])
+                if f not in reached:
+                    new.add(f)
+            return
+        fresh = self.fresh
+        for args in table.get(tuple(vals[q] if src == 0 else q for src, q in self.key), ()):
+            if fresh and not all(args[p] == args[v] if kind == 1 else args[p] in v for p, kind, v in fresh):
+                continue
+            for pred, spec in heads:
+                f = (pred, *[vals[q] if src == 0 else args[q] if src == 1 else q for src, q in spec])
+                if f not in reached:
+                    new.add(f)
 
 
 def _tables(plan: list, index: GrowingIndex, typed: dict[str, set[str]], types: dict[str, str]) -> list[tuple]:
