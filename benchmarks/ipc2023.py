@@ -90,14 +90,14 @@ def plan_one(domain: str, task_file: Path, planner: str, limit: float, memory_gi
         if planner == "teriyaki":
             cmd = [*TERIYAKI, "plan-task", str(DK_DIR / f"{domain}.dk"), str(dom), str(task_file), str(plan),
                    "--time-limit", str(limit), *(options or [])]
-            plan_file = Path(f"{plan}.1")  # or PLAN.2, below, when the improvement phase wrote one
+            plan_file = Path(f"{plan}.1")  # or a later PLAN.N, below
         else:
             cmd = [*TERIYAKI, "solve", str(dom), str(task_file), "--planner", "fd" if planner == "lama-first" else
                    planner, "--timeout", str(limit), "-o", str(plan)]
             plan_file = plan
         code, out, seconds = run_limited(cmd, limit, memory_gib)
-        if planner == "teriyaki" and Path(f"{plan}.2").exists():
-            plan_file = Path(f"{plan}.2")
+        if planner == "teriyaki":  # the last PLAN.N written is the best (PLAN.1 the first, as found)
+            plan_file = max(Path(tmp).glob("plan.*"), key=lambda f: int(f.suffix[1:]), default=plan_file)
         row = {"domain": domain, "task": str(task_file.relative_to(IPC)), "planner": planner, "exit": code,
                "seconds": round(seconds, 3), "solved": False, "cost": None, "first_action_s": None, "greedy": None}
         if code == 0 and plan_file.exists():

@@ -118,21 +118,40 @@ def test_search_again_from_the_initial_state_finds_a_valid_plan(ferry_dk: Path) 
         assert error is None and validate(task, [Step(a.name, a.args) for a in plan]).valid
 
 
-def test_the_improvement_phase_writes_plan_2_only_when_shorter_and_valid(ferry_dk: Path, tmp_path: Path) -> None:
+def test_each_later_plan_file_is_valid_and_shorter_and_the_first_comes_as_found(
+        ferry_dk: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """PLAN.1 is the plan as found (before redundant actions go); each later PLAN.N is valid and shorter than the
+    one before; the result names the last; with no improvement phase, PLAN.2 only where actions were redundant. A
+    plan with a redundant detour gets PLAN.2 without it."""
     task_file = FERRY / "testing" / "easy" / "p11.pddl"
     domain = load_domain(FERRY / "domain.pddl")
     task = Task(domain, load_problem(task_file, domain))
     r = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "plan", time_limit=60, improve_time=0.5)
-    first = read_plan(tmp_path / "plan.1")
-    assert r.solved and validate(task, first).valid and r.first_steps == len(first)
-    second = tmp_path / "plan.2"
-    if second.exists():
-        assert validate(task, read_plan(second)).valid and len(read_plan(second)) < len(first)
-        assert r.plan_file == second and r.steps == len(read_plan(second))
-    else:
-        assert r.plan_file == tmp_path / "plan.1" and r.steps == len(first)
+    files = sorted(tmp_path.glob("plan.*"), key=lambda f: int(f.suffix[1:]))
+    plans = [read_plan(f) for f in files]
+    assert r.solved and files[0].name == "plan.1" and r.first_steps == len(plans[0]) and r.plan_file == files[-1]
+    assert all(validate(task, p).valid for p in plans) and r.steps == len(plans[-1])
+    assert all(len(b) < len(a) for a, b in zip(plans, plans[1:]))
     r0 = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "none", time_limit=60, improve_time=0)
-    assert r0.solved and not (tmp_path / "none.2").exists()
+    assert r0.solved and (tmp_path / "none.2").exists() == (r0.removed > 0) and not (tmp_path / "none.3").exists()
+
+    # a detour (sail away and back) before the policy's plan: PLAN.1 keeps it, PLAN.2 drops it
+    found = plan_task_module.RelationalPlanner.plan
+    away = next(a for a in task.applicable_actions(task.init) if a.name == "sail")
+    back = task.action_index[("sail", (away.args[1], away.args[0]))]
+
+    def with_detour(self, t):  # noqa: ANN001, ANN202
+        stream = found(self, t)
+
+        class Detour(list):
+            summary = stream.summary
+        return Detour([t.action_index[(away.name, away.args)], t.action_index[(back.name, back.args)], *stream])
+
+    monkeypatch.setattr(plan_task_module.RelationalPlanner, "plan", with_detour)
+    r2 = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "detour", time_limit=60, improve_time=0)
+    first, second = read_plan(tmp_path / "detour.1"), read_plan(tmp_path / "detour.2")
+    assert r2.removed >= 2 and len(first) == r2.first_steps and len(second) <= len(first) - 2
+    assert validate(task, first).valid and validate(task, second).valid and r2.plan_file == tmp_path / "detour.2"
 
 
 def test_an_invalid_improved_plan_is_dropped(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -48,7 +48,8 @@ def run_learn(args: argparse.Namespace) -> int:
 
 
 def add_plan_task(sub: argparse._SubParsersAction) -> None:
-    pt = sub.add_parser("plan-task", help="IPC learning track: plan TASK with DK, write PLAN.1 if it is valid")
+    pt = sub.add_parser("plan-task", help="IPC learning track: plan TASK with DK, write PLAN.1 if it is valid (then "
+                           "PLAN.2, ...: each a cheaper plan)")
     pt.add_argument("dk")
     pt.add_argument("domain")
     pt.add_argument("task")
@@ -58,7 +59,7 @@ def add_plan_task(sub: argparse._SubParsersAction) -> None:
                     "watchdog ends the process just before it, with the best valid plan found so far written")
     pt.add_argument("--no-fallback", action="store_true", help="the learned policy and its search only")
     pt.add_argument("--improve-time", type=float, default=IMPROVE_TIME, help="share of the time limit for a "
-                    f"second plan by ff from the initial state, written to PLAN.2 if shorter (default "
+                    f"second plan by ff from the initial state, written as the next PLAN.N if cheaper (default "
                     f"{IMPROVE_TIME:g}; 0: none)")
     pt.add_argument("--policy-preferred", type=int, default=PREFERRED_K, metavar="K",
                     help="the ff fallback also takes the policy's K best actions per state as preferred operators, "

@@ -34,15 +34,15 @@ class TaskResult:
     """What `plan-task` did: whether a valid plan was written, which file, its length, the time and why it stopped."""
 
     solved: bool
-    plan_file: Path | None  # the best plan written (PLAN.1, or PLAN.2 when the improvement phase won)
+    plan_file: Path | None  # the best plan written: the last PLAN.N
     steps: int | None  # of that plan
     seconds: float
     first_action_s: float | None
     greedy: bool  # the first plan came from the policy alone, no search, no fallback
     stop_reason: str
     error: str | None = None
-    removed: int = 0  # redundant actions dropped from the first plan before writing it
-    first_plan_s: float | None = None  # when PLAN.1 was written
+    removed: int = 0  # redundant actions dropped from the first plan (the shorter one written as the next PLAN.N)
+    first_plan_s: float | None = None  # when PLAN.1 (the first plan as found) was written
     first_steps: int | None = None  # of PLAN.1
     cost: float | None = None  # of the best plan (its actions' costs under a metric, else its length)
 
@@ -52,10 +52,11 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
               improve_share_of: float | None = None, policy_share: float = 0.5,
               preferred_k: int = PREFERRED_K, value_queue: bool = VALUE_QUEUE,
               dead_ends: bool = DEAD_ENDS, fallback_landmarks: bool = FALLBACK_LANDMARKS) -> TaskResult:
-    """Plans TASK and writes PLAN.1; then, for `improve_time` x the time limit (or x `improve_share_of`, the
-    user's limit when `time_limit` is what a watchdog left of it) at most, runs `fallback` from the initial
-    state and writes PLAN.2 if that plan is shorter (IPC planners write PLAN.1, PLAN.2, ... and the last one
-    counts for quality; the first one for the agile score). With a fallback, the greedy policy takes steps for
+    """Plans TASK and writes PLAN.1 as found; then the plan without its redundant actions as PLAN.2 if shorter;
+    then, for `improve_time` x the time limit (or x `improve_share_of`, the user's limit when `time_limit` is what
+    a watchdog left of it) at most, runs `fallback` from the initial state and writes that plan as the next PLAN.N
+    if it costs less (IPC planners write PLAN.1, PLAN.2, ... and the last one counts for quality; the first one
+    for the agile score). With a fallback, the greedy policy takes steps for
     `policy_share` of the time left after loading, and beyond it only while its pace on the goal atoms says it will
     reach the goal in time; the search and the fallback go on from its last state. `preferred_k` > 0: the `ff`
     fallback takes the policy's k best actions per state as preferred operators too (a third queue); `value_queue`:
@@ -95,18 +96,30 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     if not verdict.valid:
         return TaskResult(False, None, None, time.perf_counter() - t0, s.first_action_s, False, stop_reason,
                           error or str(verdict.failure))
-    first, removed = _shortened(task, plan, deadline)
+    # PLAN.1 as found, at once (the agile score counts its time); the plan without its redundant actions next
+    # (ferry hard p13: 8.5 s for 1,841 steps, none redundant), and the improvement phase's, each as the next PLAN.N
+    # only where it costs less: the last one written is the best (the watchdog reports it if it stops the run).
     out = Path(f"{plan_file}.1")
-    write_plan(out, first)
-    result = TaskResult(True, out, len(first), 0.0, s.first_action_s, s.greedy, stop_reason, removed=removed,
-                        first_plan_s=time.perf_counter() - t0, first_steps=len(first), cost=_cost(first))
+    write_plan(out, plan)
+    result = TaskResult(True, out, len(plan), 0.0, s.first_action_s, s.greedy, stop_reason, removed=0,
+                        first_plan_s=time.perf_counter() - t0, first_steps=len(plan), cost=_cost(plan))
+    shorter, result.removed = _shortened(task, plan, deadline)
+    _keep_if_cheaper(result, shorter, plan_file)
     window = improve_time * (improve_share_of or time_limit)
     better = _improve(task, fallback, min(deadline, time.perf_counter() + window))
-    if better is not None and _cost(better) < _cost(first):  # cost where the task has a metric, else length
-        result.plan_file, result.steps, result.cost = Path(f"{plan_file}.2"), len(better), _cost(better)
-        write_plan(result.plan_file, better)
+    if better is not None:
+        _keep_if_cheaper(result, better, plan_file)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _keep_if_cheaper(result: TaskResult, plan: list[GroundAction], plan_file: str | Path) -> None:
+    """Write `plan` as the next PLAN.N if it costs less than the result's plan (cost where the task has a metric,
+    else length), and make it the result's."""
+    if _cost(plan) < result.cost:
+        n = int(result.plan_file.suffix[1:]) + 1
+        result.plan_file, result.steps, result.cost = Path(f"{plan_file}.{n}"), len(plan), _cost(plan)
+        write_plan(result.plan_file, plan)
 
 
 def _cost(plan: list[GroundAction]) -> float:

@@ -6,7 +6,8 @@ which Fast Downward's translator keeps the relaxed-reachable few: it grounds the
 where a static join alone gave 292,756 actions in 52 s. Every add effect (and every axiom) is a Datalog rule,
     head atom <- the positive atoms of the precondition and of the effect's condition,
 evaluated semi-naively (a rule is joined again only through an atom derived in the last round) to the
-fixpoint, each rule first projected onto what its head needs (`_project`); negative and non-conjunctive
+fixpoint, each rule first projected onto what its head needs (`_project`), then split into rules of two atoms
+(`_split`) compiled per trigger atom (`_Trigger`), as FD's translator evaluates its rules; negative and non-conjunctive
 conditions are ignored, so the set over-approximates the reachable atoms,
 as the relaxation does. The grounder then keeps only bindings whose positive fluent preconditions are in it.
 """
@@ -388,7 +389,7 @@ class _Trigger:
     arguments (constants, repeated variables, types), the other atom's index table and the key into it, the new
     variables' checks, and each head as argument sources (0: the fact, 1: the other atom's match, 2: a constant).
     Why: after `_split` nearly every rule is such a pair, and the generic join (a binding dict per fact, a generator
-    per step) was most of the fixpoint's time (sokoban hard p07: 4.2 -> 2.5 s)."""
+    per step) was most of the fixpoint's time (sokoban hard p07: 4.2 -> 2.9 s)."""
 
     __slots__ = ("checks", "table", "key", "fresh", "heads", "settled")
 
@@ -462,13 +463,7 @@ class _Trigger:
             if table is None:
                 new.update(f for f in facts_of if f not in reached)
                 return
-        if table is None:
-            for pred, spec in heads:
-                f = (pred, *[vals[q] if src == 0 else q for src, q in spec])
-                if f not in reached:
-                    new.add(f)
-            return
-        fresh = self.fresh
+        fresh = self.fresh  # a rule of one atom is settled: its fact binds every head variable
         for args in table.get(tuple(vals[q] if src == 0 else q for src, q in self.key), ()):
             if fresh and not all(args[p] == args[v] if kind == 1 else args[p] in v for p, kind, v in fresh):
                 continue
