@@ -82,6 +82,25 @@ class GroundAction:
             else:
                 self._always.append(ce)
 
+    @classmethod
+    def strips(cls, id: int, name: str, args: tuple[str, ...], parts: list[tuple], add_atoms: tuple[int, ...],
+               del_atoms: tuple[int, ...], cost: float) -> GroundAction:
+        """An action without conditional effects from its precondition's ground literals `parts` (("atom", i) or
+        ("not", ("atom", i))): what `__init__` sets, without building the conjunction and walking it again (the
+        STRIPS grounding path makes ~900,000 of these on a hard task: rovers hard p01)."""
+        if len(parts) > 1:  # the conjunction as `grounding._and` builds it
+            parts = list(dict.fromkeys(parts))
+            pre: tuple = ("and", tuple(parts))
+        else:
+            pre = parts[0] if parts else GTRUE
+        a = cls.__new__(cls)
+        a.id, a.name, a.args, a.pre_formula, a.cost = id, name, args, pre, cost
+        a.add_atoms, a.del_atoms, a.cond_effects = add_atoms, del_atoms, []
+        a.pre_atoms = tuple(c[1] for c in parts if c[0] == "atom")
+        a.plain = len(a.pre_atoms) == len(parts)
+        a._trigger_mask, a._triggered, a._always = 0, {}, []
+        return a
+
     def __getattr__(self, name: str) -> object:
         """Called only for a mask slot not yet set: build it, and keep it if it is small."""
         if name == "pre":
@@ -141,12 +160,12 @@ class ActionGrounder:
     def _ground_strips(self, schema: ActionSchema, compiled: tuple, actions: list[GroundAction]) -> None:
         """Preconditions a conjunction of literals, effects plain atoms: no formula walk per binding. Atoms
         are interned in the order the general path interns them (same atom table, same action ids). Written for
-        speed (rovers hard p01: 867,495 actions): atoms built by `map(b.get, args, args)`, the precondition's
-        conjunction and the action's slots set here, not through `_and` and `GroundAction.__init__`."""
+        speed (rovers hard p01: 867,495 actions): atoms built by `map(b.get, args, args)`, the actions made by
+        `GroundAction.strips` from the precondition's literals."""
         literals, adds, dels = compiled
         static, atom_id, cost_of, name = self.g.static.facts, self.atom_id, self.cost_of, schema.name
         params = tuple(p for p, _ in schema.parameters)
-        new_action = GroundAction.__new__
+        strips = GroundAction.strips
         for b in self.g.bindings(schema.parameters, schema.precondition, {}):
             get = b.get
             parts = []
@@ -168,18 +187,8 @@ class ActionGrounder:
                     continue
                 add = tuple(sorted({atom_id((p, *map(get, args, args))) for p, args in adds}))
                 delete = tuple(sorted({atom_id((p, *map(get, args, args))) for p, args in dels}))
-                if len(parts) > 1:  # as `_and` has it
-                    pre, parts = ("and", tuple(dict.fromkeys(parts))), list(dict.fromkeys(parts))
-                else:
-                    pre = parts[0] if parts else GTRUE
-                a = new_action(GroundAction)
-                a.id, a.name, a.args, a.cost = len(actions), name, tuple(map(b.__getitem__, params)), cost
-                a.pre_formula = pre
-                a.pre_atoms = tuple(c[1] for c in parts if c[0] == "atom")
-                a.plain = len(a.pre_atoms) == len(parts)
-                a.add_atoms, a.del_atoms, a.cond_effects = add, delete, []
-                a._trigger_mask, a._triggered, a._always = 0, {}, []
-                actions.append(a)
+                actions.append(strips(len(actions), name, tuple(map(b.__getitem__, params)), parts, add, delete,
+                                      cost))
 
     def _ground_general(self, schema: ActionSchema, actions: list[GroundAction]) -> None:
         g = self.g
