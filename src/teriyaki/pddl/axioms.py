@@ -136,6 +136,17 @@ class _Stratum:
                 self.watchers.setdefault(atom, []).append(i)
         if not sparse:
             self.lists = [(list(p), list(n), r) for p, n, r in self.lists]
+        # For the sparse closure: per rule the number of distinct positive atoms, the rules each positive atom
+        # and each atom of a rule's other condition appear in, and the rules with no positive atom.
+        self.need = [len(set(p)) for p, _, _ in self.lists]
+        self.pos_watchers: dict[int, list[int]] = {}
+        self.rest_watchers: dict[int, list[int]] = {}
+        for i, (pos, _, rest) in enumerate(self.lists):
+            for atom in set(pos):
+                self.pos_watchers.setdefault(atom, []).append(i)
+            for atom in set(_formula_atoms(rest)):
+                self.rest_watchers.setdefault(atom, []).append(i)
+        self.unconditioned = [i for i, n in enumerate(self.need) if n == 0]
 
     def listed(self) -> list[tuple[int, list[int], list[int], tuple | None]]:
         return [(h, list(p), list(n), r) for h, (p, n, r) in zip(self.head_ids, self.lists)]
@@ -153,20 +164,35 @@ class _Stratum:
 
     def close_sparse(self, true: set[int], made: list[int], state: Callable[[], int]) -> None:
         """The same fixpoint over a set of true atoms; derived heads go to `true` and `made`. `state()`: the state
-        as an int, for the rare rule whose condition is not a conjunction of literals."""
-        heads, lists, watchers = self.head_ids, self.lists, self.watchers
-        todo = list(range(len(heads)))
+        as an int, for the rare rule whose condition is not a conjunction of literals. Each rule counts its positive
+        atoms not yet true (as FD's axiom evaluator does) and is tested only when that count reaches 0; its negated
+        atoms are fixed by then (a lower stratum's or basic). Why: testing every rule in every state was 98 % of
+        ff's time on psr-middle p45 (15,500 rule tests a state, 38 ms)."""
+        heads, lists, pos_watchers, rest_watchers = self.head_ids, self.lists, self.pos_watchers, self.rest_watchers
+        need = self.need.copy()
+        todo = self.unconditioned.copy()
+        for a in true:
+            for i in pos_watchers.get(a, ()):
+                need[i] -= 1
+                if not need[i]:
+                    todo.append(i)
         while todo:
             i = todo.pop()
             h = heads[i]
             if h in true:
                 continue
-            pos, neg, rest = lists[i]
-            if all(a in true for a in pos) and not any(a in true for a in neg) and \
-                    (rest is None or evaluate(rest, state())):
-                true.add(h)
-                made.append(h)
-                todo.extend(watchers.get(h, ()))
+            _, neg, rest = lists[i]
+            if any(a in true for a in neg) or (rest is not None and not evaluate(rest, state())):
+                continue
+            true.add(h)
+            made.append(h)
+            for j in pos_watchers.get(h, ()):
+                need[j] -= 1
+                if not need[j]:
+                    todo.append(j)
+            for j in rest_watchers.get(h, ()):
+                if not need[j]:
+                    todo.append(j)  # its other condition reads h: test it again
 
 
 def _literals(g: tuple) -> tuple[tuple[int, ...], tuple[int, ...], tuple | None]:
