@@ -130,17 +130,20 @@ class _Stratum:
         self.heads = [1 << h for h in self.head_ids] if not sparse else []
         self.lists = [_literals(body) for _, body in rules]
         self.conds = [] if sparse else [Condition(body) for _, body in rules]
-        self.watchers: dict[int, list[int]] = {}
-        for i, (pos, neg, rest) in enumerate(self.lists):
-            for atom in [*pos, *neg, *_formula_atoms(rest)]:
-                self.watchers.setdefault(atom, []).append(i)
-        if not sparse:
-            self.lists = [(list(p), list(n), r) for p, n, r in self.lists]
-        # For the sparse closure: per rule the number of distinct positive atoms, the rules each positive atom
-        # and each atom of a rule's other condition appear in, and the rules with no positive atom.
-        self.need = [len(set(p)) for p, _, _ in self.lists]
+        self.watchers: dict[int, list[int]] = {}  # the mask closure: the rules each atom appears in
+        # The sparse closure: per rule the number of distinct positive atoms, the rules each positive atom and each
+        # atom of a rule's other condition appear in, and the rules with no positive atom.
+        self.need: list[int] = []
         self.pos_watchers: dict[int, list[int]] = {}
         self.rest_watchers: dict[int, list[int]] = {}
+        self.unconditioned: list[int] = []
+        if not sparse:
+            for i, (pos, neg, rest) in enumerate(self.lists):
+                for atom in [*pos, *neg, *_formula_atoms(rest)]:
+                    self.watchers.setdefault(atom, []).append(i)
+            self.lists = [(list(p), list(n), r) for p, n, r in self.lists]
+            return
+        self.need = [len(set(p)) for p, _, _ in self.lists]
         for i, (pos, _, rest) in enumerate(self.lists):
             for atom in set(pos):
                 self.pos_watchers.setdefault(atom, []).append(i)

@@ -155,8 +155,8 @@ def _split(rule: _Rule, joins: dict[tuple, Atom]) -> list[_Rule]:
     body = list(rule.body)
     head_vars = {x for h in rule.heads for x in h.args if x.startswith("?")}
     if len(body) <= 2 or any({x for x in h.args if x.startswith("?")} != head_vars for h in rule.heads):
-        # Heads over different variables (pipesworld's push-start: 4 heads, 6 variables) keep them all, so that
-        # the pairs' relations grow (p30: fixpoint 0.14 -> 0.9 s split); that rule is joined whole as before.
+        # Heads over different variables (pipesworld's push-start: 4 heads, 6 variables) keep every variable, and
+        # split, its pairs' relations grew large (p30: fixpoint 0.14 -> 0.9 s); such a rule is joined whole.
         return [rule]
     types = dict(rule.variables)
     out = []
