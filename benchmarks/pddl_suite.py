@@ -4,6 +4,7 @@ names the commit it ran on; a task with a row for the current commit is skipped 
 
     python benchmarks/pddl_suite.py read [--every N] [--limit 60] [--domains a,b]  # read + ground, ours and FD's
     python benchmarks/pddl_suite.py plan [--every 5 | --first] [--limit 60]  # lama-first and our ff, VAL on each
+    python benchmarks/pddl_suite.py plan --ours-only --rerun --unsolved  # our ff again where it had no plan
     python benchmarks/pddl_suite.py frontends                          # readers compared, first task per domain
     python benchmarks/pddl_suite.py table                              # docs/pddl_suite.md from the rows
     python benchmarks/pddl_suite.py read --tasks ipc2023-hard --every 3  # the IPC 2023 hard tasks, ours and FD's
@@ -164,6 +165,11 @@ def measure_read_ours(name: str, problem: Path, domain: Path | None, limit: floa
     return measure_read(name, problem, domain, limit, fd=False)
 
 
+def measure_plan_ours(name: str, problem: Path, domain: Path | None, limit: float) -> list[dict]:
+    """Our ff's plan row only (lama-first's rows stand)."""
+    return measure_plan(name, problem, domain, limit, planners=("ff",))
+
+
 # ---------------------------------------------------------------- plans: lama-first and our ff, VAL on each
 def val_verdict(domain: Path, problem: Path, plan: Path) -> tuple[bool | None, float | None]:
     """VAL's verdict and the plan's value ("Final value"), or (None, None) without VAL."""
@@ -191,9 +197,11 @@ def ours_verdict(domain: Path, problem: Path, plan: Path) -> tuple[bool | None, 
     return info["valid"], info.get("cost"), None
 
 
-def measure_plan(name: str, problem: Path, domain: Path | None, limit: float) -> list[dict]:
+def measure_plan(name: str, problem: Path, domain: Path | None, limit: float,
+                 planners: tuple[str, ...] = ("lama", "ff")) -> list[dict]:
+    """lama-first's and our ff's rows (`planners`: only ff with `--ours-only`)."""
     if domain is None:
-        return [{"task": name, "planner": p, "error": "domain file missing in the snapshot"} for p in ("lama", "ff")]
+        return [{"task": name, "planner": p, "error": "domain file missing in the snapshot"} for p in planners]
     from teriyaki.planners.external import fast_downward_driver  # noqa: PLC0415
 
     rows = []
@@ -205,8 +213,8 @@ def measure_plan(name: str, problem: Path, domain: Path | None, limit: float) ->
             "ff": [sys.executable, "-m", "teriyaki.cli", "solve", str(domain), str(problem), "--planner", "ff",
                    "--timeout", str(limit - 1), "-o", str(work / "ff.plan")],
         }
-        for planner, cmd in commands.items():
-            plan = work / f"{planner}.plan"
+        for planner in planners:
+            cmd, plan = commands[planner], work / f"{planner}.plan"
             code, out, seconds = run_child(cmd, limit)
             row: dict = {"task": name, "planner": planner, "seconds": round(seconds, 3), "solved": False}
             if plan.exists() and plan.read_text().strip():
@@ -268,7 +276,12 @@ def run(kind: str, args: argparse.Namespace) -> None:
             measured.setdefault(r["task"], set()).add(r.get("tool") or r.get("planner"))
     # read: done when each tool it runs has its row (a task measured `--ours-only` still lacks FD's)
     needed = ({"teriyaki"} if args.ours_only else {"teriyaki", "fd"}) if kind == "read" else set()
+    if kind == "plan" and args.ours_only:
+        needed = {"ff"}
     done = {t for t, tools in measured.items() if needed <= tools}
+    if args.unsolved:  # only the tasks whose newest ff row has no plan
+        rows = load_results(path, key=("task", "planner"), newest=True)
+        done |= {r["task"] for r in rows if r["planner"] == "ff" and r.get("solved")}
     chosen = {"suite": tasks, "ipc2023-hard": ipc2023_hard_tasks}[args.tasks](
         args.every, args.domains.split(",") if args.domains else None)
     if kind == "frontends" or args.first:  # the first task of each domain
@@ -276,7 +289,7 @@ def run(kind: str, args: argparse.Namespace) -> None:
     todo = _round_robin([t for t in chosen if t[0] not in done])
     measure = {"read": measure_read, "plan": measure_plan, "frontends": measure_frontends}[kind]
     if args.ours_only:  # FD's rows stand; ours re-measured on this code
-        measure = measure_read_ours
+        measure = measure_read_ours if kind == "read" else measure_plan_ours
     print(f"{len(todo)} tasks to run ({len(done)} done)", file=sys.stderr)
     if args.executor == "ray":
         import ray  # noqa: PLC0415
@@ -338,12 +351,18 @@ def main(argv: list[str] | None = None) -> None:
                     help="re-run tasks whose rows come from commits before COMMIT (the same code since)")
     ap.add_argument("--tasks", choices=["suite", "ipc2023-hard"], default="suite",
                     help="the suite, or the IPC 2023 learning track's hard test tasks (rows: KIND_TASKS.jsonl)")
-    ap.add_argument("--ours-only", action="store_true", help="read: measure only our engine (FD's rows stand)")
+    ap.add_argument("--ours-only", action="store_true",
+                    help="read: only our engine (FD's translator's rows stand); plan: only our ff (lama-first's stand)")
+    ap.add_argument("--unsolved", action="store_true",
+                    help="plan: only the tasks whose newest ff row has no plan (after a change that only makes the "
+                         "same search faster, a plan found stays found)")
     ap.add_argument("--executor", choices=["local", "ray"], default="local")
     ap.add_argument("--ray-address", default=None)
     args = ap.parse_args(argv)
-    if args.ours_only and args.kind != "read":
-        ap.error("--ours-only applies to `read` only")
+    if args.ours_only and args.kind not in ("read", "plan"):
+        ap.error("--ours-only applies to `read` and `plan` only")
+    if args.unsolved and args.kind != "plan":
+        ap.error("--unsolved applies to `plan` only")
     if args.kind == "table":
         from pddl_suite_table import write_table  # noqa: PLC0415
 

@@ -160,6 +160,24 @@ def test_derived_predicates_are_recomputed_after_each_action(tmp_path: Path) -> 
         assert validate(task, result.plan).valid and len(result.plan) == 2
 
 
+def test_a_successors_basic_atoms_and_its_derived_ones_make_the_successor(tmp_path: Path) -> None:
+    """Searches key seen states by their basic atoms and derive only new ones (lazy_ff): `derive(basic_successor)`
+    is `apply`, and the basic part holds no derived atom."""
+    d = load_domain_text(AXIOM_DOMAIN)
+    task = Task(d, load_problem_text(AXIOM_PROBLEM, d))
+    frontier, seen = [task.init], {task.init}
+    while frontier:
+        s = frontier.pop()
+        for a in task.applicable_actions(s):
+            basic, t = task.basic_successor(s, a), task.apply(s, a)
+            assert task.derive(basic) == t and not basic & task.axioms.derived_mask
+            assert any(f[0] == "reach" for f in task.facts(t)) and not any(f[0] == "reach" for f in task.facts(basic))
+            if t not in seen:
+                seen.add(t)
+                frontier.append(t)
+    assert len(seen) > 4
+
+
 def test_unstratifiable_axioms_are_one_line() -> None:
     text = AXIOM_DOMAIN.replace("(:derived (cut-off ?x) (not (reach ?x)))",
                                 "(:derived (cut-off ?x) (not (cut-off ?x)))")
@@ -409,10 +427,12 @@ def test_large_task_rule_lists_derive_what_the_masks_derive(monkeypatch: pytest.
     from teriyaki.pddl import axioms
     from teriyaki.planners.relaxation import RelaxedTask
 
+    # `near`'s one positive atom is derived in its own stratum, later than the first pass: the mask closure, which
+    # first tests only the rules whose watched atom is true, must come back to it
     text = AXIOM_DOMAIN.replace(
-        "(cut-off ?x - node))", "(cut-off ?x - node) (sealed))").replace(
+        "(cut-off ?x - node))", "(cut-off ?x - node) (sealed) (near ?x - node))").replace(
         "(:action", "(:derived (sealed) (forall (?x ?y - node) (imply (edge ?x ?y) (or (open ?x ?y) (reach ?y)))))\n"
-                    " (:action")
+                    " (:derived (near ?x - node) (reach ?x))\n (:action")
     problem = AXIOM_PROBLEM.replace("(edge n2 n4))", "(edge n2 n4) (edge n3 n4) (edge n1 n3))")
     tasks = {}
     for sparse_after in (10**9, 0):
@@ -432,5 +452,6 @@ def test_large_task_rule_lists_derive_what_the_masks_derive(monkeypatch: pytest.
                 seen.add(t)
                 frontier.append(t)
     assert len(seen) > 8 and any(("sealed",) in dense.facts(s) for s in seen)
+    assert all(("near", f[1]) in dense.facts(s) for s in seen for f in dense.facts(s) if f[0] == "reach")
     a, b = RelaxedTask(dense), RelaxedTask(sparse)
     assert (a.pre_lists, a.adds, a.owner) == (b.pre_lists, b.adds, b.owner)

@@ -307,7 +307,8 @@ class SuccessorGenerator:
             while stack:
                 sure, check, children = stack.pop()
                 out.extend(sure)
-                out.extend(a for a in check if a.pre.holds(s))
+                if check:  # most nodes have none: no generator for them
+                    out.extend(a for a in check if a.pre.holds(s))
                 for bit, child in children:
                     if s & bit:
                         stack.append(child)
@@ -316,7 +317,8 @@ class SuccessorGenerator:
             while stack:
                 sure, check, children = stack.pop()
                 out.extend(sure)
-                out.extend(a for a in check if a.pre.holds(s))
+                if check:  # most nodes have none: no generator for them
+                    out.extend(a for a in check if a.pre.holds(s))
                 for i, child in children:
                     if bits[i >> 3] >> (i & 7) & 1:
                         stack.append(child)

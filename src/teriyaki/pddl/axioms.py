@@ -12,6 +12,7 @@ mentions has just been derived (a rule is watched by the atoms of its condition)
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable
 
 from .actions import Condition
@@ -131,16 +132,27 @@ class _Stratum:
         self.lists = [_literals(body) for _, body in rules]
         self.conds = [] if sparse else [Condition(body) for _, body in rules]
         self.watchers: dict[int, list[int]] = {}  # the mask closure: the rules each atom appears in
+        self.unconditioned: list[int] = []  # both closures: the rules with no positive atom, tested in every state
         # The sparse closure: per rule the number of distinct positive atoms, the rules each positive atom and each
-        # atom of a rule's other condition appear in, and the rules with no positive atom.
+        # atom of a rule's other condition appear in.
         self.need: list[int] = []
         self.pos_watchers: dict[int, list[int]] = {}
         self.rest_watchers: dict[int, list[int]] = {}
-        self.unconditioned: list[int] = []
+        # The mask closure's first pass: each rule watches one positive atom (the one in the fewest rules), and only
+        # the rules whose watched atom is true are tested.
+        self.by_watch: dict[int, list[int]] = {}
+        self.watch_mask = 0
         if not sparse:
+            uses = Counter(a for pos, _, _ in self.lists for a in set(pos))
             for i, (pos, neg, rest) in enumerate(self.lists):
                 for atom in [*pos, *neg, *_formula_atoms(rest)]:
                     self.watchers.setdefault(atom, []).append(i)
+                if pos:
+                    w = min(pos, key=uses.__getitem__)
+                    self.by_watch.setdefault(w, []).append(i)
+                    self.watch_mask |= 1 << w
+                else:
+                    self.unconditioned.append(i)
             self.lists = [(list(p), list(n), r) for p, n, r in self.lists]
             return
         self.need = [len(set(p)) for p, _, _ in self.lists]
@@ -155,8 +167,16 @@ class _Stratum:
         return [(h, list(p), list(n), r) for h, (p, n, r) in zip(self.head_ids, self.lists)]
 
     def close(self, s: int) -> int:
-        heads, conds, watchers = self.heads, self.conds, self.watchers
-        todo = list(range(len(heads)))
+        """The stratum's fixpoint from `s`. A rule whose watched atom is false in `s` can only come to hold once that
+        atom is derived here, and then it is tested as one of the atom's watchers. Why: testing all 264 rules in
+        every state was 60 % of ff's time on philosophers p23 (27 of them watch a true atom, on average)."""
+        heads, conds, watchers, by_watch = self.heads, self.conds, self.watchers, self.by_watch
+        todo = self.unconditioned.copy()
+        hits = s & self.watch_mask
+        while hits:
+            low = hits & -hits
+            todo.extend(by_watch[low.bit_length() - 1])
+            hits ^= low
         while todo:
             i = todo.pop()
             bit = heads[i]

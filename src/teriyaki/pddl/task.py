@@ -129,6 +129,16 @@ class Task:
     def _apply_and_derive(self, state: int, action: GroundAction) -> State:
         return State(self.axioms.derive(Task.apply(state, action)))
 
+    def basic_successor(self, state: int, action: GroundAction) -> int:
+        """The successor's basic atoms only (derived ones cleared, not recomputed; `derive` completes it): a search
+        skips a successor it has seen before paying for its axioms. Without axioms, the successor itself."""
+        s = Task.apply(state, action)
+        return s & ~self.axioms.derived_mask if self.axioms is not None else s
+
+    def derive(self, basic: int) -> State:
+        """The state with `basic`'s basic atoms and the derived atoms they imply."""
+        return State(self.axioms.derive(basic) if self.axioms is not None else basic)
+
     def successor_states(self, state: int) -> tuple[int, ...]:
         """Distinct successor states, in action order, memoised: problems that share objects and static
         facts share the cache (a data set or a test set explores one state space again and again)."""

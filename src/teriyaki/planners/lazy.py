@@ -64,6 +64,10 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
     accepted: dict[int, int] = {}  # state -> landmarks accepted on its path
     best_h, best_lm, expanded, generated = INF, INF, 0, 1
     goal, apply, applicable = task.goal, task.apply, task.applicable_actions
+    # With axioms, a successor's basic atoms decide whether it was seen (its derived atoms follow from them), and the
+    # axioms are evaluated for new ones only: 2 of 3 successors taken out on philosophers p23 had been seen.
+    basic_successor = task.basic_successor if task.axioms is not None else None
+    seen_basic: set[int] = set()
 
     def stats() -> dict:
         return {"best_h": best_h, "best_landmarks": best_lm, "kernel": ff.kernel, "preferred_calls": policy.calls,
@@ -72,7 +76,16 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
     try:
         while queues:
             p, a = queues.pop()
-            s = start if p is None else apply(p, a)
+            if p is None:
+                s = start
+            elif basic_successor is not None:
+                basic = basic_successor(p, a)
+                if basic in seen_basic:
+                    continue
+                seen_basic.add(basic)
+                s = task.derive(basic)
+            else:
+                s = apply(p, a)
             if s in closed:
                 continue
             closed[s] = None if p is None else (p, a)
