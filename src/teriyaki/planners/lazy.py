@@ -65,7 +65,7 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
     best_h, best_lm, expanded, generated = INF, INF, 0, 1
     goal, apply, applicable = task.goal, task.apply, task.applicable_actions
     # With axioms, a successor's basic atoms decide whether it was seen (its derived atoms follow from them), and the
-    # axioms are evaluated for new ones only: 2 of 3 successors taken out on philosophers p23 had been seen.
+    # axioms are evaluated for new ones only (philosophers p28: the axioms' share of ff's time 38 % -> 17 %).
     basic_successor = task.basic_successor if task.axioms is not None else None
     seen_basic: set[int] = set()
 
