@@ -6,8 +6,9 @@ semantics of PDDL 2.2, Thiebaux, Hoffmann & Nebel 2005, and of Fast Downward). D
 the state like any other fluent atom, so preconditions, goals, the validator and the learned models read
 them without knowing they are derived; `Task.apply` recomputes them after each action.
 
-Evaluation is a work list per stratum: each rule is tried once, and again only when an atom its condition
-mentions has just been derived (a rule is watched by the atoms of its condition).
+Evaluation is a work list per stratum: a rule is tried first only where it can hold (the mask closure: its watched
+positive atom is true; the sparse closure: all its positive atoms are), and again when an atom its condition mentions
+has just been derived (a rule is watched by the atoms of its condition).
 """
 
 from __future__ import annotations
@@ -169,7 +170,7 @@ class _Stratum:
     def close(self, s: int) -> int:
         """The stratum's fixpoint from `s`. A rule whose watched atom is false in `s` can only come to hold once that
         atom is derived here, and then it is tested as one of the atom's watchers. Why: testing all 264 rules in
-        every state was 60 % of ff's time on philosophers p23 (27 of them watch a true atom, on average)."""
+        every state was 60 % of ff's time on philosophers p23 (on random walks, 27 of them watch a true atom)."""
         heads, conds, watchers, by_watch = self.heads, self.conds, self.watchers, self.by_watch
         todo = self.unconditioned.copy()
         hits = s & self.watch_mask
