@@ -4,7 +4,7 @@ pipeline` learns from the domain file and its smallest task alone (tasks by rand
 plan. Resumable; rows name their commit.
 
     python benchmarks/byo_suite.py learn [--domains a,b]     # reports/byo_suite/learn.jsonl, models in /tmp/byo
-    python benchmarks/byo_suite.py plan  [--domains a,b]     # reports/byo_suite/plan.jsonl
+    python benchmarks/byo_suite.py plan  [--domains a,b]     # reports/byo_suite/plan.jsonl [--rerun --ours-only]
     python benchmarks/byo_suite.py spem  [--domains a,b]     # reports/byo_suite/spem.jsonl: 200 disturbed episodes
     python benchmarks/byo_suite.py table                     # the generated part of docs/byo_domain.md
 
@@ -64,7 +64,8 @@ def learn(domain: str) -> dict:
     return row
 
 
-def plan(domain: str, problem: Path, limit: float) -> list[dict]:
+def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> list[dict]:
+    """Our plan-task and lama-first (with `ours_only`: ours alone, lama-first's rows stand) on one task."""
     dom = domain_file(problem.parent, problem)
     dk = MODELS / domain / "learn.dk"
     rows = []
@@ -79,6 +80,8 @@ def plan(domain: str, problem: Path, limit: float) -> list[dict]:
                      str(work / "lama.plan"), str(dom), str(problem)],
         }
         for planner, cmd in commands.items():
+            if ours_only and planner != "teriyaki":
+                continue
             code, text, seconds = run_child(cmd, limit)
             row: dict = {"task": f"{domain}/{problem.stem}", "planner": planner, "seconds": round(seconds, 3),
                          "solved": False}
@@ -194,6 +197,7 @@ def main() -> None:
     ap.add_argument("--domains", default=",".join(DOMAINS))
     ap.add_argument("--limit", type=float, default=60.0)
     ap.add_argument("--rerun", action="store_true", help="re-run what rows of another commit measured")
+    ap.add_argument("--ours-only", action="store_true", help="plan: run plan-task alone (lama-first's rows stand)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     if args.kind == "table":
@@ -209,14 +213,15 @@ def main() -> None:
         _per_domain("spem", domains, args.rerun, spem, ready=lambda d: (MODELS / d / "model").exists())
         return
     done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
-            if not args.rerun or r.get("commit") == head_commit()}
+            if (not args.rerun or r.get("commit") == head_commit()) and (not args.ours_only or
+                                                                         r["planner"] == "teriyaki")}
     for d in domains:
         if not (MODELS / d / "learn.dk").exists():
             print(f"{d}: no model in {MODELS / d} (run the learn step first)", file=sys.stderr)
             continue
         for name, problem, _ in tasks(1, [d]):
             if name not in done:
-                rows = plan(d, problem, args.limit)
+                rows = plan(d, problem, args.limit, args.ours_only)
                 _append(OUT / "plan.jsonl", rows)
                 print(name, " ".join(f"{r['planner']}={r['seconds'] if r['solved'] else 'no'}" for r in rows),
                       file=sys.stderr, flush=True)

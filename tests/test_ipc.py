@@ -189,15 +189,18 @@ def test_grounding_runs_without_collections_and_leaves_the_collector_on(ferry_dk
 @pytest.mark.parametrize("first", [False, True])
 def test_the_fallback_and_the_restart_take_opposite_landmark_settings(ferry_dk: Path, tmp_path: Path, first: bool,
                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    """plan-task's two ff runs are a portfolio: from the policy's last state with `fallback_landmarks`, from the
-    initial state with the other setting."""
+    """plan-task's ff runs are a portfolio: from the policy's last state with `fallback_landmarks`; from the
+    initial state first with the landmark count's preferred operators for a share of the time, then with the other
+    landmark setting (after the first restart's timeout too)."""
     from teriyaki.model.relational import RelationalPlanner
-    from teriyaki.planners.base import SearchResult
+    from teriyaki.planners.base import PlannerTimeout, SearchResult
 
     seen = []
 
     def ff(task: Task, state: int | None = None, time_limit: float | None = None, **options: object) -> SearchResult:
-        seen.append((state, options.get("landmarks")))
+        seen.append((state, options.get("landmarks"), options.get("lm_preferred", False)))
+        if options.get("lm_preferred"):
+            raise PlannerTimeout("time limit reached")
         return SearchResult(None)
 
     monkeypatch.setitem(plan_task_module.PLANNERS, "ff", ff)
@@ -206,5 +209,6 @@ def test_the_fallback_and_the_restart_take_opposite_landmark_settings(ferry_dk: 
     r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "plan",
                   time_limit=30, fallback_landmarks=first)
     assert not r.solved
-    assert [landmarks for _, landmarks in seen] == [first, not first]
-    assert seen[1][0] is None  # the restart: from the initial state
+    assert [(landmarks, lm_preferred) for _, landmarks, lm_preferred in seen] == \
+        [(first, False), (True, True), (not first, False)]
+    assert seen[1][0] is None and seen[2][0] is None  # the restart: from the initial state

@@ -41,3 +41,7 @@ VALUE_QUEUE = False  # whether ff also keeps a queue ordered by the policy's val
 # restart from the initial state with them: a portfolio of the two (sokoban medium p01: 3.7 s without, no plan in
 # 40 s with; visit-all 12x12 of the suite: no plan in 60 s without, 0.04 s with)
 FALLBACK_LANDMARKS = False
+# The restart from the initial state first runs ff with the landmark count's preferred operators in a boosted queue of
+# their own, for this share of its time (depot p06 / p12 / p14: 1,544 / 665 / 178 expansions, no plan in 30 s without;
+# blocksworld medium p01: 18,414 expansions instead of 2,166, so not for all of it)
+RESTART_LM_PREFERRED = 0.25

@@ -23,10 +23,18 @@ from ..model.relational.planner import RelationalPlanner, RelationalSummary
 from ..pddl import GroundAction, Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
-from ..planners import PLANNERS
+from ..planners import PLANNERS, PlannerTimeout
 from ..planners.compiled_ff import make_ff
 from ..planners.postprocess import eliminate_redundant
-from .config import DEAD_ENDS, FALLBACK_LANDMARKS, IMPROVE_TIME, PREFERRED_K, TIME_LIMIT, VALUE_QUEUE
+from .config import (
+    DEAD_ENDS,
+    FALLBACK_LANDMARKS,
+    IMPROVE_TIME,
+    PREFERRED_K,
+    RESTART_LM_PREFERRED,
+    TIME_LIMIT,
+    VALUE_QUEUE,
+)
 
 
 @dataclass
@@ -165,16 +173,28 @@ def _improve(task: Task, planner: str | None, until: float) -> list[GroundAction
 
 def _from_start(planner: RelationalPlanner, task: Task, deadline: float,
                 fallback: str | None) -> tuple[list[GroundAction], str | None]:
-    """Value-guided search from the initial state for a third of the time left, then the fallback planner."""
+    """Value-guided search from the initial state for a third of the time left, then the fallback planner: `ff`
+    first with the landmark count's preferred operators for `RESTART_LM_PREFERRED` of the time left, then with the
+    landmark setting opposite to the first fallback's."""
     planner.search_time_limit = max(0.1, (deadline - time.perf_counter()) / 3)
     found = planner.value_search(task, planner.graphs(task), task.init, RelationalSummary())
     if found is not None or fallback is None:
         return found or [], None if found is not None else "value search from the start failed"
     options = planner.search_options(task, fallback)
+    runs = [(options, 1.0)]
     if "landmarks" in options:
-        options["landmarks"] = not options["landmarks"]  # the other half of the portfolio
-    try:
-        result = PLANNERS[fallback](task, time_limit=max(0.1, deadline - time.perf_counter()), **options)
-    except TeriyakiError as e:
-        return [], str(e)
-    return result.plan or [], None if result.plan else "the fallback found no plan from the start"
+        flipped = {**options, "landmarks": not options["landmarks"]}  # the other half of the portfolio
+        runs = [({**options, "landmarks": True, "lm_preferred": True}, RESTART_LM_PREFERRED), (flipped, 1.0)]
+    error = "the fallback found no plan from the start"
+    for run, share in runs:
+        try:
+            left = max(0.1, deadline - time.perf_counter())
+            result = PLANNERS[fallback](task, time_limit=max(0.1, share * left), **run)
+        except PlannerTimeout as e:
+            error = str(e)
+            continue
+        except TeriyakiError as e:
+            return [], str(e)
+        if result.plan:
+            return result.plan, None
+    return [], error

@@ -11,17 +11,18 @@ of an atom is the set of atoms that every relaxed path from the initial state to
 to the fixpoint; the landmarks of the task are the union of its goal atoms' labels. Sets are Python ints (bit
 sets over atoms), so a union or an intersection is one C-level operation.
 
-The heuristic (Richter & Westphal 2010, necessary orders only): a landmark is accepted once it is true in a state on
-the path; h = landmarks not accepted + accepted ones false now that are needed again: goal atoms, and landmarks
-necessarily ordered before one still to reach (A is a precondition of every achiever of B). Its preferred
-operators (off by default, as in lama-first: `lazy.LM_PREFERRED` says what they gain and cost): the applicable
-actions with an effect, whose condition holds now, that adds a fact landmark still to reach or needed again (the
-disjunctive landmarks' achievers are left out: as preferred operators they send childsnack's trays round the
+The heuristic (Richter & Westphal 2010, greedy-necessary orders only): a landmark is accepted once it is true in a state
+on the path; h = landmarks not accepted + accepted ones false now that are needed again: goal atoms, and landmarks
+ordered before one still to reach (A is a precondition of every possible first achiever of B: `first_achievers.py`).
+Its preferred operators (off by default, as in lama-first: `lazy.LM_PREFERRED` says what they gain and cost): the
+applicable actions with an effect, whose condition holds now, that adds a fact landmark still to reach or needed again
+(the disjunctive landmarks' achievers are left out: as preferred operators they send childsnack's trays round the
 tables, no plan in 60 s, without them 2.3 s).
 
-Disjunctive landmarks (RHW's, from the achievers' shared precondition predicates) add what the label propagation
-cannot see where objects are interchangeable: childsnack's "some tray at table 1" (lmcount 10 -> 13 in the initial
-state, as FD's lm_rhw).
+Disjunctive landmarks (RHW's, from the possible first achievers' shared precondition predicates, back-chained from
+each one found) add what the label propagation cannot see where objects are interchangeable: childsnack's "some tray
+at table 1" (lmcount 10 -> 13 in the initial state, as FD's lm_rhw); depot p14's "crate 1 in some truck" and "some
+truck at depot 0" (the same 6 as FD's lm_rhw; lmcount 15 -> 21, FD 22).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from collections import deque
 import numpy as np
 
 from ..pddl import Task, atom_ids
+from .first_achievers import FirstAchievers
 from .relaxation import relaxed_task
 
 
@@ -52,13 +54,22 @@ class LandmarkCount:
         lm, true = set(atom_ids(self.landmarks)), set(atom_ids(init))
         firsts = [(i, [p for p in adds if p in lm and p not in true]) for i, adds in enumerate(rt.adds)]
         firsts = [(i, added) for i, added in firsts if added]
-        self.disjunctive, disjunctive_before = _disjunctive(task, rt, firsts, lm, true)
+        # landmark false initially -> its possible first achievers (all its achievers once the budget is spent)
+        finder = FirstAchievers(rt.pre_lists, rt.adds, atom_ids(init), time.perf_counter() + FIRST_ACHIEVER_SECONDS)
+        achievers: dict[int, list[int]] = {}
+        for op, added in firsts:
+            for b in added:
+                achievers.setdefault(b, []).append(op)
+        for b in achievers:
+            achievers[b] = finder.of({b}) or achievers[b]
+        self.disjunctive, disjunctive_before = _disjunctive(task, rt, achievers, lm, true, finder)
         self.all = self.landmarks | ((1 << len(self.disjunctive)) - 1) << self.offset
-        # Necessary orders (A before B where A is a precondition of every achiever of B): A, accepted but false
-        # now, is needed again while some B it comes before is still to reach (parking: a curb cleared before a
-        # car can come to it). landmark -> the fact landmarks it must come before.
-        self.before = _necessary_orders(rt.pre_lists, firsts, lm)
-        self.before.update({self.offset + k: b for k, b in enumerate(disjunctive_before)})
+        # Greedy-necessary orders (A before B where A is a precondition of every possible first achiever of B): A,
+        # accepted but false now, is needed again while some B it comes before is still to reach (parking: a curb
+        # cleared before a car can come to it). landmark -> the landmarks it must come before.
+        self.before = _necessary_orders(rt.pre_lists, achievers, lm)
+        for k, b in enumerate(disjunctive_before):
+            self.before[self.offset + k] = b
         self._orders = _OrderCount(self.before, self.all)
         # action id -> (facts an effect needs, fact landmarks it adds), for the effects that add one at all
         self.achievers: dict[int, list[tuple[int, int]]] = {}
@@ -158,46 +169,64 @@ class _OrderCount:
 
 
 MAX_DISJUNCTIVE = 4  # facts in a disjunctive landmark at most (FD's lm_rhw: fewer than 5)
+MAX_DISJUNCTIVE_LANDMARKS = 1000  # back-chaining stops here
+FIRST_ACHIEVER_SECONDS = 2.0  # for the relaxed explorations of the first achievers, then every achiever counts
 
 
-def _disjunctive(task: Task, rt: object, firsts: list[tuple[int, list[int]]], lm: set[int],
-                 true: set[int]) -> tuple[list[int], list[int]]:
-    """Disjunctive landmarks from the fact landmarks' achievers (Richter, Helmert & Westphal 2008): where every
-    achiever of a landmark B needs some fact of predicate P, one of those facts must be reached first. `firsts`:
-    (operator, the landmarks false initially it adds). Returns the disjunctions (fact bit sets of
-    2..MAX_DISJUNCTIVE facts, none true initially, none a fact landmark) and, for each, the landmarks it comes
-    before."""
+def _disjunctive(task: Task, rt: object, achievers: dict[int, list[int]], lm: set[int], true: set[int],
+                 finder: FirstAchievers) -> tuple[list[int], list[int]]:
+    """Disjunctive landmarks by back-chaining (Richter, Helmert & Westphal 2008): where every possible first
+    achiever of a landmark B needs some fact of predicate P, one of those facts must be reached first; and so on
+    from each disjunctive landmark found. `achievers`: fact landmark false initially -> its first achievers.
+    Returns the disjunctions (fact bit sets of 2..MAX_DISJUNCTIVE facts, none true initially, none a fact landmark)
+    and, for each, the landmarks it comes before (fact bits, and `rt.size` + k for the k-th disjunction)."""
     pred = [a[0] for a in task.atoms] + ["not " + a[0] for a in task.atoms]  # fact id -> its predicate
-    achievers: dict[int, list[list[int]]] = {}
-    for op, added in firsts:
-        for b in added:
-            achievers.setdefault(b, []).append(rt.pre_lists[op])
+    static = {f for f in true if not finder.adders.get(f)}  # never changes: no choice to make there
     found: dict[int, int] = {}  # disjunction -> the landmarks it comes before
-    for b, pres in achievers.items():
-        by_pred: list[dict[str, set[int]]] = []
-        for pre in pres:
+    after: dict[int, list[int]] = {}  # disjunction -> the disjunctions it comes before
+    todo: deque[tuple[int | None, list[int]]] = deque((1 << b, ops) for b, ops in achievers.items())
+    chained = True
+    while todo:
+        target, ops = todo.popleft()
+        groups_per_op = []
+        for op in ops:
             groups: dict[str, set[int]] = {}
-            for q in pre:
-                groups.setdefault(pred[q], set()).add(q)
-            by_pred.append(groups)
-        for p in set(by_pred[0]).intersection(*by_pred[1:]):
-            facts = set().union(*(groups[p] for groups in by_pred))
-            if 2 <= len(facts) <= MAX_DISJUNCTIVE and not facts & true and not facts & lm:
-                m = _mask(facts)
-                found[m] = found.get(m, 0) | (1 << b)
-    return list(found), list(found.values())
+            for q in rt.pre_lists[op]:
+                if q not in static:
+                    groups.setdefault(pred[q], set()).add(q)
+            groups_per_op.append(groups)
+        if not groups_per_op:
+            continue
+        for p in set(groups_per_op[0]).intersection(*groups_per_op[1:]):
+            facts = set().union(*(groups[p] for groups in groups_per_op))
+            if not 2 <= len(facts) <= MAX_DISJUNCTIVE or facts & true or facts & lm:
+                continue
+            m = _mask(facts)
+            new = m not in found
+            if target in found:  # a disjunction before a disjunction
+                after.setdefault(m, []).append(target)
+                found.setdefault(m, 0)
+            else:
+                found[m] = found.get(m, 0) | target
+            if new and chained and len(found) < MAX_DISJUNCTIVE_LANDMARKS:
+                first = finder.of(facts)
+                chained = first is not None  # the budget spent: no more back-chaining
+                if first:
+                    todo.append((m, first))
+    masks = list(found)
+    index = {m: k for k, m in enumerate(masks)}
+    before = [found[m] | sum(1 << (rt.size + index[t]) for t in set(after.get(m, ()))) for m in masks]
+    return masks, before
 
 
-def _necessary_orders(pre_lists: list[list[int]], firsts: list[tuple[int, list[int]]],
+def _necessary_orders(pre_lists: list[list[int]], achievers: dict[int, list[int]],
                       lm: set[int]) -> dict[int, int]:
-    """landmark A -> the landmarks B (false initially) that A is a precondition of every achiever of."""
-    common: dict[int, set[int]] = {}
-    for op, added in firsts:
-        need = lm.intersection(pre_lists[op])
-        for b in added:
-            common[b] = common[b] & need if b in common else set(need)
+    """landmark A -> the landmarks B (false initially) that A is a precondition of every given achiever of."""
     before: dict[int, int] = {}
-    for b, need in common.items():
+    for b, ops in achievers.items():
+        need = lm.intersection(pre_lists[ops[0]])
+        for op in ops[1:]:
+            need.intersection_update(pre_lists[op])
         for a in need - {b}:
             before[a] = before.get(a, 0) | (1 << b)
     return before

@@ -17,8 +17,9 @@ more queue of all successors, lazily as FF's (by the parent's value), taking its
 but not the boost (FD's alternation over two heuristics' open lists); asked within `value_share` of the time.
 
 `landmarks` adds LAMA's second heuristic, the landmark count (`landmarks.py`), with two queues of its own (all
-successors, and those by FF's preferred actions, the latter boosted): lama-first's four queues; `lm_preferred` adds the
-landmark count's own preferred actions to FF's (measured in landmarks.py). Accepted landmarks
+successors, and those by FF's preferred actions, the latter boosted): lama-first's four queues; `lm_preferred` adds a
+fifth, boosted, of the successors by the landmark count's own preferred actions (ordered by the landmark count; a
+queue of their own rather than merged into FF's: depot p12 665 expansions instead of 11,465). Accepted landmarks
 travel with the path (a bit set per closed state).
 """
 
@@ -36,10 +37,9 @@ from .landmarks import LandmarkCount
 from .relaxed import INF
 
 LANDMARKS = True  # lama-first's landmark queues by default (measured: docs/pddl_suite.md)
-# The landmark count's preferred operators beside FF's: off, as lama-first. Measured (15 s each): on, they solve
-# parking-sat14 p_30_1 and parking-sat11 pfile10-038 (no plan without) and depot p05 in 1,167 expansions (10,202
-# without), but blocksworld (IPC 2023 medium) p01 and p05 take 17,541 and 21,920 expansions (2,166 and 2,314 without):
-# plan-task's fallback must not lose that.
+# The landmark count's preferred operators in a queue of their own: off, as lama-first. Measured (30 s each): on, they
+# solve depot p06, p12, p14 in 1,544, 665, 178 expansions (no plan without), but blocksworld (IPC 2023 medium) p01 and
+# p05 take 18,414 and 7,244 expansions (2,166 and 2,314 without): plan-task's restart runs them for a share of its time.
 LM_PREFERRED = False
 
 
@@ -106,9 +106,8 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
             if expanded & 15 == 0:
                 deadline.check()
             actions = applicable(s)
-            if lm is not None and lm_preferred:
-                helpful = helpful | lm.preferred(acc, s, [a.id for a in actions])
-            queues.push_successors(s, actions, h, helpful, policy(s, actions) or (), h_lm, judge(s))
+            lm_helpful = lm.preferred(acc, s, [a.id for a in actions]) if lm is not None and lm_preferred else ()
+            queues.push_successors(s, actions, h, helpful, policy(s, actions) or (), h_lm, judge(s), lm_helpful)
             generated += len(actions)
     except PlannerTimeout as e:
         e.stats = {"expanded": expanded, "generated": generated, "seconds": time.perf_counter() - t0, **stats()}
@@ -133,6 +132,7 @@ class _Queues:
         self.policy = self._add(True) if policy else -1
         self.lm_all, self.lm_preferred = (self._add(False), self._add(True)) if landmarks else (-1, -1)
         self.value = self._add(False) if value else -1
+        self.lm_own = self._add(True) if landmarks else -1  # the landmark count's own preferred (lm_preferred)
         self.counter = itertools.count(1)
         self.bonus = self.turn = 0
 
@@ -158,7 +158,8 @@ class _Queues:
         return bucket[2], action
 
     def push_successors(self, s: int, actions: list[GroundAction], h: float, helpful: Collection[int],
-                        liked: Collection[int], h_lm: float | None, v: float | None) -> None:
+                        liked: Collection[int], h_lm: float | None, v: float | None,
+                        lm_helpful: Collection[int] = ()) -> None:
         if not actions:
             return
         push, lists, tie = heapq.heappush, self.lists, next(self.counter)
@@ -176,6 +177,9 @@ class _Queues:
             push(lists[self.lm_all], [h_lm, tie, s, actions, 0])
             if preferred:
                 push(lists[self.lm_preferred], [h_lm, tie, s, preferred, 0])
+            if lm_helpful:
+                own = [a for a in actions if a.id in lm_helpful]
+                push(lists[self.lm_own], [h_lm, tie, s, own, 0])
 
 
 class _Budget:
