@@ -11,9 +11,10 @@ of an atom is the set of atoms that every relaxed path from the initial state to
 to the fixpoint; the landmarks of the task are the union of its goal atoms' labels. Sets are Python ints (bit
 sets over atoms), so a union or an intersection is one C-level operation.
 
-The heuristic (Richter & Westphal 2010, greedy-necessary orders only): a landmark is accepted once it is true in a state
-on the path; h = landmarks not accepted + accepted ones false now that are needed again: goal atoms, and landmarks
-ordered before one still to reach (A is a precondition of every possible first achiever of B: `first_achievers.py`).
+The heuristic (Richter & Westphal 2010, necessary orders only): a landmark is accepted once it is true in a state on
+the path; h = landmarks not accepted + accepted ones false now that are needed again: goal atoms, and landmarks
+ordered before one still to reach (A is a precondition of every achiever of B, or of every possible first achiever of
+B: `first_achievers.py`).
 Its preferred operators (off by default, as in lama-first: `lazy.LM_PREFERRED` says what they gain and cost): the
 applicable actions with an effect, whose condition holds now, that adds a fact landmark still to reach or needed again
 (the disjunctive landmarks' achievers are left out: as preferred operators they send childsnack's trays round the
@@ -43,7 +44,7 @@ class LandmarkCount:
     disjunctive ones (one of a few facts must become true: some tray at table 1, childsnack) take the bits from
     `size` on in the accepted sets."""
 
-    def __init__(self, task: Task, seconds: float = 5.0) -> None:
+    def __init__(self, task: Task, seconds: float = 5.0, first_achiever_orders: bool = False) -> None:
         self.relaxed = rt = relaxed_task(task)
         init = rt.extend(task.init)
         self.goal = sum(1 << g for g in set(rt.goal))
@@ -60,14 +61,18 @@ class LandmarkCount:
         for op, added in firsts:
             for b in added:
                 achievers.setdefault(b, []).append(op)
+        every = {b: list(ops) for b, ops in achievers.items()}
         for b in achievers:
             achievers[b] = finder.of({b}) or achievers[b]
         self.disjunctive, disjunctive_before = _disjunctive(task, rt, achievers, lm, true, finder)
         self.all = self.landmarks | ((1 << len(self.disjunctive)) - 1) << self.offset
-        # Greedy-necessary orders (A before B where A is a precondition of every possible first achiever of B): A,
-        # accepted but false now, is needed again while some B it comes before is still to reach (parking: a curb
-        # cleared before a car can come to it). landmark -> the landmarks it must come before.
-        self.before = _necessary_orders(rt.pre_lists, achievers, lm)
+        # Necessary orders (A before B where A is a precondition of every achiever of B; with `first_achiever_orders`,
+        # of every possible first achiever, FD's greedy-necessary ones): A, accepted but false now, is needed again
+        # while some B it comes before is still to reach (parking: a curb cleared before a car can come to it).
+        # landmark -> the landmarks it must come before. The greedy-necessary orders are more: measured with lazy_ff,
+        # depot p12 with the landmark count's preferred operators 665 expansions (no plan in 30 s without them), but
+        # logistics00's 14 tasks of 9-15 packages 2,024 expansions and 844 steps in all instead of 1,196 and 802.
+        self.before = _necessary_orders(rt.pre_lists, achievers if first_achiever_orders else every, lm)
         for k, b in enumerate(disjunctive_before):
             self.before[self.offset + k] = b
         self._orders = _OrderCount(self.before, self.all)

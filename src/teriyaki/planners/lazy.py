@@ -56,7 +56,8 @@ def lazy_ff(task: Task, state: int | None = None, time_limit: float | None = Non
     t0 = time.perf_counter()
     deadline = Deadline(time_limit)
     ff = make_ff(task, cost_type)  # the compiled kernel where it was built, else numpy (same results)
-    lm = LandmarkCount(task) if landmarks else None
+    # with its own preferred operators, the landmark count takes FD's greedy-necessary orders (landmarks.py: measured)
+    lm = LandmarkCount(task, first_achiever_orders=lm_preferred) if landmarks else None
     start = task.init if state is None else state
     queues = _Queues(preferred is not None, lm is not None, value is not None)
     policy, judge = _Budget(preferred, preferred_share, t0), _Budget(value, value_share, t0)
