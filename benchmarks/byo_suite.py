@@ -107,13 +107,15 @@ def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> l
     return rows
 
 
-def spem(domain: str, episodes: int = SPEM_EPISODES) -> dict:
+def spem(domain: str, episodes: int = SPEM_EPISODES, fast_replan: bool = False) -> dict:
     """SPEM on the pipeline's model folder, on its held-out generated tasks, with the domain's own disturbances
-    (someone else's applicable action; a new goal from a walk): inapplicable actions dispatched must be 0."""
+    (someone else's applicable action; a new goal from a walk): inapplicable actions dispatched must be 0.
+    `fast_replan`: each replan is the policy, then `ff` (no value search; the relational default is the value
+    search, then gbfs, each up to 60 s: parking took more than 300 s for 4 episodes so, 4.5 s with ff)."""
     out = MODELS / domain
     cmd = [*TERIYAKI, "simulate", "--domain", str(out / "domain.pddl"), "--problems", str(out / "tasks" / "test"),
            "--model", str(out / "model"), "--episodes", str(episodes), "--disturbance-rate", "0.1",
-           "--goal-change-rate", "0.02", "--quiet"]
+           "--goal-change-rate", "0.02", "--quiet", *(["--fallback", "ff", "--no-search"] if fast_replan else [])]
     code, text, seconds = run_child(cmd, 3600)
     row = {"domain": domain, "exit": code, "seconds": round(seconds, 1),
            "command": " ".join(["teriyaki", *cmd[3:]])}
@@ -198,6 +200,7 @@ def main() -> None:
     ap.add_argument("--limit", type=float, default=60.0)
     ap.add_argument("--rerun", action="store_true", help="re-run what rows of another commit measured")
     ap.add_argument("--ours-only", action="store_true", help="plan: run plan-task alone (lama-first's rows stand)")
+    ap.add_argument("--fast-replan", action="store_true", help="spem: replan with the policy, then ff (see spem)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     if args.kind == "table":
@@ -210,7 +213,8 @@ def main() -> None:
         _per_domain("learn", domains, args.rerun, learn)
         return
     if args.kind == "spem":
-        _per_domain("spem", domains, args.rerun, spem, ready=lambda d: (MODELS / d / "model").exists())
+        _per_domain("spem", domains, args.rerun, lambda d: spem(d, fast_replan=args.fast_replan),
+                    ready=lambda d: (MODELS / d / "model").exists())
         return
     done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
             if (not args.rerun or r.get("commit") == head_commit()) and (not args.ours_only or
