@@ -6,7 +6,7 @@ from pathlib import Path
 
 from teriyaki.pddl import Task, atom_ids, load_domain, load_problem
 from teriyaki.planners.first_achievers import FirstAchievers
-from teriyaki.planners.landmarks import LandmarkCount
+from teriyaki.planners.landmarks import LandmarkCount, _first_achievers, _zhu_givan
 from teriyaki.planners.lazy import lazy_ff
 
 # depot in small: a crate is held at a place by lifting it there (from the floor of that place) or by unloading it
@@ -55,6 +55,13 @@ def test_the_first_achievers_leave_out_an_achiever_that_needs_the_landmark_first
     names = {task.actions[rt.owner[op]].name for op in first}
     assert names == {"unload"}  # lift c b needs (at c b), which needs (held c b) first
     assert {rt.owner[op] for op in range(len(rt.adds)) if held_b in rt.adds[op]} > {rt.owner[op] for op in first}
+    # the labels' candidates, which the explorations narrow, already leave lift out here, and never drop a first one
+    _, labels = _zhu_givan(rt.extend(task.init), rt.pre_lists, rt.adds, lm.goal, float("inf"))
+    every = [op for op in range(len(rt.adds)) if held_b in rt.adds[op]]
+    assert set(_first_achievers(held_b, every, rt.pre_lists, labels)) == set(first)
+    for b in atom_ids(lm.landmarks & ~rt.extend(task.init)):
+        ops = [op for op in range(len(rt.adds)) if b in rt.adds[op]]
+        assert set(_first_achievers(b, ops, rt.pre_lists, labels)) >= set(finder.of({b}))
 
 
 def test_disjunctive_landmarks_are_found_and_back_chained(tmp_path: Path) -> None:

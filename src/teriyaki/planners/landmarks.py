@@ -48,22 +48,25 @@ class LandmarkCount:
         self.relaxed = rt = relaxed_task(task)
         init = rt.extend(task.init)
         self.goal = sum(1 << g for g in set(rt.goal))
-        self.landmarks = _zhu_givan(init, rt.pre_lists, rt.adds, self.goal, time.perf_counter() + seconds)
+        self.landmarks, labels = _zhu_givan(init, rt.pre_lists, rt.adds, self.goal, time.perf_counter() + seconds)
         self.offset = rt.size
         # the operators that add a landmark false initially, found with sets (masks the size of the task, built
         # for each of psr-large's million operators, would take minutes), each with its landmark facts added
         lm, true = set(atom_ids(self.landmarks)), set(atom_ids(init))
         firsts = [(i, [p for p in adds if p in lm and p not in true]) for i, adds in enumerate(rt.adds)]
         firsts = [(i, added) for i, added in firsts if added]
-        # landmark false initially -> its possible first achievers (all its achievers once the budget is spent)
+        # landmark false initially -> its possible first achievers: the labels rule out most achievers that cannot
+        # come first, and `finder`'s explorations the rest while its budget lasts (miconic hard p13, one candidate
+        # per landmark: no exploration; 0.19 s in all, 2.2 s with an exploration per landmark)
         finder = FirstAchievers(rt.pre_lists, rt.adds, atom_ids(init), time.perf_counter() + FIRST_ACHIEVER_SECONDS)
         achievers: dict[int, list[int]] = {}
         for op, added in firsts:
             for b in added:
                 achievers.setdefault(b, []).append(op)
         every = {b: list(ops) for b, ops in achievers.items()}
-        for b in achievers:
-            achievers[b] = finder.of({b}) or achievers[b]
+        for b, ops in achievers.items():
+            candidates = _first_achievers(b, ops, rt.pre_lists, labels) or ops
+            achievers[b] = (finder.of({b}) if len(candidates) > 1 else None) or candidates
         self.disjunctive, disjunctive_before = _disjunctive(task, rt, achievers, lm, true, finder)
         self.all = self.landmarks | ((1 << len(self.disjunctive)) - 1) << self.offset
         # Necessary orders (A before B where A is a precondition of every achiever of B; with `first_achiever_orders`,
@@ -175,7 +178,7 @@ class _OrderCount:
 
 MAX_DISJUNCTIVE = 4  # facts in a disjunctive landmark at most (FD's lm_rhw: fewer than 5)
 MAX_DISJUNCTIVE_LANDMARKS = 1000  # back-chaining stops here
-FIRST_ACHIEVER_SECONDS = 2.0  # for the relaxed explorations of the first achievers, then every achiever counts
+FIRST_ACHIEVER_SECONDS = 1.0  # for the relaxed explorations of the first achievers, then the labels' candidates count
 
 
 def _disjunctive(task: Task, rt: object, achievers: dict[int, list[int]], lm: set[int], true: set[int],
@@ -189,7 +192,7 @@ def _disjunctive(task: Task, rt: object, achievers: dict[int, list[int]], lm: se
     static = {f for f in true if not finder.adders.get(f)}  # never changes: no choice to make there
     found: dict[int, int] = {}  # disjunction -> the landmarks it comes before
     after: dict[int, list[int]] = {}  # disjunction -> the disjunctions it comes before
-    todo: deque[tuple[int | None, list[int]]] = deque((1 << b, ops) for b, ops in achievers.items())
+    todo: deque[tuple[int, list[int]]] = deque((1 << b, ops) for b, ops in achievers.items())
     chained = True
     while todo:
         target, ops = todo.popleft()
@@ -224,6 +227,17 @@ def _disjunctive(task: Task, rt: object, achievers: dict[int, list[int]], lm: se
     return masks, before
 
 
+def _first_achievers(b: int, ops: list[int], pre_lists: list[list[int]], labels: dict[int, int] | None) -> list[int]:
+    """The achievers of fact `b` among `ops` none of whose preconditions has `b` in its label (the facts every relaxed
+    path to it needs as conditions on the way). A superset of `FirstAchievers.of({b})`, which also rules out what can
+    be reached only by an action that adds b on the side (depot: a crate moved only by lifting it, which clears the
+    crate below), at the cost of an exploration."""
+    if labels is None:
+        return []
+    bit = 1 << b
+    return [op for op in ops if all(q in labels and not labels[q] & bit for q in pre_lists[op])]
+
+
 def _necessary_orders(pre_lists: list[list[int]], achievers: dict[int, list[int]],
                       lm: set[int]) -> dict[int, int]:
     """landmark A -> the landmarks B (false initially) that A is a precondition of every given achiever of."""
@@ -244,8 +258,10 @@ def _mask(facts: object) -> int:
     return out
 
 
-def _zhu_givan(init: int, pre_lists: list[list[int]], adds: list[list[int]], goal: int, deadline: float) -> int:
-    """The union of the goal atoms' landmark labels (goal atoms alone if the deadline passes first)."""
+def _zhu_givan(init: int, pre_lists: list[list[int]], adds: list[list[int]], goal: int,
+               deadline: float) -> tuple[int, dict[int, int] | None]:
+    """The union of the goal atoms' landmark labels (goal atoms alone if the deadline passes first), and the labels:
+    fact -> the facts every relaxed path to it makes true (None after the deadline)."""
     n_ops = len(pre_lists)
     label: dict[int, int] = {}
     m = init
@@ -263,7 +279,7 @@ def _zhu_givan(init: int, pre_lists: list[list[int]], adds: list[list[int]], goa
     while todo:
         steps += 1
         if steps & 1023 == 0 and time.perf_counter() > deadline:
-            return goal
+            return goal, None
         op = todo.popleft()
         queued.discard(op)
         through = 0
@@ -290,4 +306,4 @@ def _zhu_givan(init: int, pre_lists: list[list[int]], adds: list[list[int]], goa
         g = low.bit_length() - 1
         out |= label.get(g, low)
         m ^= low
-    return out
+    return out, label
