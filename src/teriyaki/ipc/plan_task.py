@@ -3,8 +3,9 @@
 Loads the domain knowledge written by `teriyaki learn`, plans TASK with the relational planner
 (greedy policy, then a short value-guided search, then the `ff` fallback -- lazy greedy search with the
 FF heuristic -- from where the policy stopped; if all that fails, the value search and `ff` again from
-the initial state) within `--time-limit` seconds, removes redundant actions, and writes `PLAN.1` in IPC
-format only if the validator accepts the plan: a competition zeroes a whole domain for one invalid
+the initial state, first with the landmark count's own preferred operators) within `--time-limit` seconds,
+removes redundant actions, and writes `PLAN.1` in IPC format only if the validator accepts the plan: a
+competition zeroes a whole domain for one invalid
 plan, so an unvalidated plan is never written. With time left (`--improve-time`, a share of the limit)
 `ff` plans from the initial state too, and a cheaper valid plan (shorter, without a metric) goes to `PLAN.2`.
 """
