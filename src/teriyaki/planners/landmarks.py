@@ -56,8 +56,8 @@ class LandmarkCount:
         firsts = [(i, [p for p in adds if p in lm and p not in true]) for i, adds in enumerate(rt.adds)]
         firsts = [(i, added) for i, added in firsts if added]
         # landmark false initially -> its possible first achievers: the labels rule out most achievers that cannot
-        # come first, and `finder`'s explorations the rest while its budget lasts (miconic hard p13, one candidate
-        # per landmark: no exploration; 0.19 s in all, 2.2 s with an exploration per landmark)
+        # come first, and `finder`'s explorations the rest while its budget lasts (miconic hard p13: 125 of its 585
+        # landmarks explored; 0.5-1.25 s in all, 2.2 s with an exploration per landmark, 0.19 s before either)
         finder = FirstAchievers(rt.pre_lists, rt.adds, atom_ids(init), time.perf_counter() + FIRST_ACHIEVER_SECONDS)
         achievers: dict[int, list[int]] = {}
         for op, added in firsts:
