@@ -10,13 +10,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 
 from teriyaki.data.build import BuildConfig, build_dataset
 from teriyaki.domains import blocksworld, joint_bar, resolve_domain
-from teriyaki.model.relational import RelationalPlanner, load_relational, save_relational
-from teriyaki.model.relational.graph import TaskGraphs
+from teriyaki.model.relational import RelationalPlanner, load_numpy_relational, load_relational, save_relational
+from teriyaki.model.relational.checkpoint import save_dk
+from teriyaki.model.relational.graph import TaskGraphs, Vocabulary
+from teriyaki.model.relational.network import RelationalConfig, RelationalNet
 from teriyaki.model.relational.train import RelationalTrainConfig, train_relational
 from teriyaki.pddl import Task, TeriyakiError, load_problem_text
 
@@ -84,6 +87,32 @@ def test_checkpoint_round_trip(tiny_model: Path, tmp_path: Path) -> None:
     b = RelationalPlanner(again).action_scores(graphs, task.init, options)
     assert torch.equal(a, b)
     assert json.loads((tmp_path / "copy" / "config.json").read_text())["arch"] == "relational"
+
+
+def test_a_saved_model_scores_as_the_trained_one(tmp_path: Path) -> None:
+    """A model read back scores as the network it was saved from, in both file forms and with both forward passes.
+    blocksworld declares its predicates out of alphabetical order (on, ontable, clear, ...): the configs' JSON sorts
+    keys, and before `predicate_order` every atom read back got another predicate's code. Files written before it
+    (no `predicate_order`) take the order from the domain when it is checked."""
+    torch.manual_seed(0)
+    domain = resolve_domain("blocksworld")
+    assert list(domain.predicates) != sorted(domain.predicates)
+    net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(hidden=16, iterations=2))
+    task = _task(blocksworld.generate(1, 8, min_blocks=5, max_blocks=5)[0])
+    options = task.applicable_actions(task.init)
+    want = RelationalPlanner(net).action_scores(TaskGraphs(net.vocab, task), task.init, options).numpy()
+    save_relational(tmp_path / "folder", net)
+    save_dk(tmp_path / "model.dk", net)
+    legacy = json.loads((tmp_path / "folder" / "config.json").read_text())
+    del legacy["vocab"]["predicate_order"]
+    (tmp_path / "legacy").mkdir()
+    (tmp_path / "legacy" / "config.json").write_text(json.dumps(legacy, sort_keys=True))
+    (tmp_path / "legacy" / "model.safetensors").write_bytes((tmp_path / "folder" / "model.safetensors").read_bytes())
+    for path in ("folder", "model.dk", "legacy"):
+        for loader in (load_relational, load_numpy_relational):
+            planner = RelationalPlanner(loader(tmp_path / path)[0])
+            got = np.asarray(planner.action_scores(planner.graphs(task), task.init, options), dtype=np.float32)
+            assert np.allclose(got, want, atol=1e-5), (path, loader.__name__)
 
 
 def test_bad_checkpoint_and_wrong_domain_are_one_line_errors(tiny_model: Path, tmp_path: Path) -> None:
