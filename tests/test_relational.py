@@ -91,28 +91,51 @@ def test_checkpoint_round_trip(tiny_model: Path, tmp_path: Path) -> None:
 
 def test_a_saved_model_scores_as_the_trained_one(tmp_path: Path) -> None:
     """A model read back scores as the network it was saved from, in both file forms and with both forward passes.
-    blocksworld declares its predicates out of alphabetical order (on, ontable, clear, ...): the configs' JSON sorts
-    keys, and before `predicate_order` every atom read back got another predicate's code. Files written before it
-    (no `predicate_order`) take the order from the domain when it is checked."""
+    blocksworld declares its predicates out of alphabetical order (clear, on-table, ...): the configs' JSON sorts
+    keys, and before `predicate_order` every atom read back got another predicate's code. A file without the field
+    is read in alphabetical order, the order its model was trained in if it predates our own reader."""
     torch.manual_seed(0)
     domain = resolve_domain("blocksworld")
     assert list(domain.predicates) != sorted(domain.predicates)
-    net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(hidden=16, iterations=2))
     task = _task(blocksworld.generate(1, 8, min_blocks=5, max_blocks=5)[0])
     options = task.applicable_actions(task.init)
-    want = RelationalPlanner(net).action_scores(TaskGraphs(net.vocab, task), task.init, options).numpy()
-    save_relational(tmp_path / "folder", net)
-    save_dk(tmp_path / "model.dk", net)
-    legacy = json.loads((tmp_path / "folder" / "config.json").read_text())
-    del legacy["vocab"]["predicate_order"]
-    (tmp_path / "legacy").mkdir()
-    (tmp_path / "legacy" / "config.json").write_text(json.dumps(legacy, sort_keys=True))
-    (tmp_path / "legacy" / "model.safetensors").write_bytes((tmp_path / "folder" / "model.safetensors").read_bytes())
-    for path in ("folder", "model.dk", "legacy"):
-        for loader in (load_relational, load_numpy_relational):
-            planner = RelationalPlanner(loader(tmp_path / path)[0])
-            got = np.asarray(planner.action_scores(planner.graphs(task), task.init, options), dtype=np.float32)
-            assert np.allclose(got, want, atol=1e-5), (path, loader.__name__)
+    for order in ("declared", "alphabetical"):
+        vocab = Vocabulary.of_domain(domain)
+        if order == "alphabetical":
+            vocab = Vocabulary(vocab.domain_name, vocab.types, dict(sorted(vocab.predicates.items())), vocab.schemas,
+                               vocab.closures)
+        net = RelationalNet(vocab, RelationalConfig(hidden=16, iterations=2))
+        want = RelationalPlanner(net).action_scores(TaskGraphs(net.vocab, task), task.init, options).numpy()
+        root = tmp_path / order
+        save_relational(root / "folder", net)
+        save_dk(root / "model.dk", net)
+        paths = [root / "folder", root / "model.dk"]
+        if order == "alphabetical":  # as written before `predicate_order`
+            old = json.loads((root / "folder" / "config.json").read_text())
+            del old["vocab"]["predicate_order"]
+            (root / "old").mkdir()
+            (root / "old" / "config.json").write_text(json.dumps(old, sort_keys=True))
+            (root / "old" / "model.safetensors").write_bytes((root / "folder" / "model.safetensors").read_bytes())
+            paths.append(root / "old")
+        for path in paths:
+            for loader in (load_relational, load_numpy_relational):
+                planner = RelationalPlanner(loader(path)[0])
+                got = np.asarray(planner.action_scores(planner.graphs(task), task.init, options), dtype=np.float32)
+                assert np.allclose(got, want, atol=1e-5), (order, path.name, loader.__name__)
+
+
+def test_the_shipped_model_still_reads_as_it_was_trained() -> None:
+    """The shipped blocksworld model (trained before our own reader, with predicates in alphabetical order, and saved
+    without `predicate_order`) plans 12-block problems with the policy alone; read in the domain's declaration
+    order it does not (1 of 10 20-block problems, against 10 of 10)."""
+    from teriyaki.model import shipped
+
+    planner = RelationalPlanner.load(Path(shipped.__file__).parent / "relational" / "blocksworld", fallback=None,
+                                     search=False)
+    for text in blocksworld.generate(3, 11, min_blocks=12, max_blocks=12):
+        stream = planner.plan(_task(text))
+        list(stream)
+        assert stream.summary.greedy
 
 
 def test_bad_checkpoint_and_wrong_domain_are_one_line_errors(tiny_model: Path, tmp_path: Path) -> None:

@@ -34,21 +34,16 @@ class Vocabulary:
     """The domain-level symbols of a model: types, atom codes and action schemas (never object names)."""
 
     def __init__(self, domain_name: str, types: list[str], predicates: dict[str, int],
-                 schemas: dict[str, int], closures: list[str], order_known: bool = True) -> None:
+                 schemas: dict[str, int], closures: list[str]) -> None:
         self.domain_name = domain_name
         self.types = types
+        # name -> arity, in the order the model was trained with: the i-th predicate's colours are codes 4i..4i+3
+        # (rows of the code embedding), so the order is as much a part of the model as its weights
+        self.predicates = predicates
         self.schemas = schemas  # action name -> arity
         self.closures = closures  # binary predicates whose transitive closure is a derived predicate
         self.type_index = {t: i for i, t in enumerate(types)}
-        # False: read from a file that did not keep the predicates' order (see `from_dict`); `check_domain` sets it
-        self.order_known = order_known
-        self._index(predicates)
-
-    def _index(self, predicates: dict[str, int]) -> None:
-        """The atom codes: the i-th predicate's colours are codes 4i..4i+3, so the predicates' order is part of the
-        model (the rows of its code embedding), as much as its weights are."""
-        self.predicates = predicates  # name -> arity, in the order the model was trained with
-        names = [*predicates, *(c + "+" for c in self.closures)]
+        names = [*predicates, *(c + "+" for c in closures)]
         self.code_index = {(p, c): i * len(COLOURS) + c for i, p in enumerate(names) for c in range(len(COLOURS))}
         self.n_codes = len(names) * len(COLOURS)
 
@@ -62,20 +57,19 @@ class Vocabulary:
 
     def to_dict(self) -> dict:
         # The configs are JSON with sorted keys, which loses a dict's order: `predicate_order` keeps it
-        out = {"domain_name": self.domain_name, "types": self.types, "predicates": self.predicates,
-               "schemas": self.schemas, "closures": self.closures}
-        return out | {"predicate_order": list(self.predicates)} if self.order_known else out
+        return {"domain_name": self.domain_name, "types": self.types, "predicates": self.predicates,
+                "predicate_order": list(self.predicates), "schemas": self.schemas, "closures": self.closures}
 
     @classmethod
     def from_dict(cls, d: dict) -> Vocabulary:
-        """The vocabulary a model was saved with. Files written before `predicate_order` hold the predicates in
-        alphabetical order (sorted keys), not in the order their model was trained with, which was the domain's
-        own declaration order (`of_domain`): read as they were, every atom got another predicate's code (gripper's
-        policy, trained to 0 wrong actions on 1,308 states, chose 159 of them wrong when loaded). For those the
-        order is taken from the domain in `check_domain`, before anything is encoded."""
-        order = d.get("predicate_order")
-        predicates = {p: d["predicates"][p] for p in order} if order else d["predicates"]
-        return cls(d["domain_name"], d["types"], predicates, d["schemas"], d["closures"], order_known=bool(order))
+        """The vocabulary a model was saved with. A file without `predicate_order` is read with its predicates in
+        alphabetical order, as every such file was read: right for the models trained before our own PDDL reader
+        (2026-12-18, ecedf87: the `pddl` library's front end sorted them; the shipped and IPC 2023 models), wrong
+        for those trained from then until the field was added (6858f7e), which learned the domain's declaration
+        order: read so, each atom got another predicate's code (docs/byo_domain.md)."""
+        order = d.get("predicate_order") or sorted(d["predicates"])
+        return cls(d["domain_name"], d["types"], {p: d["predicates"][p] for p in order}, d["schemas"],
+                   d["closures"])
 
     def check_domain(self, domain: DomainModel, where: str) -> None:
         """A one-line error when a domain is not the one this vocabulary was built for."""
@@ -89,9 +83,6 @@ class Vocabulary:
         unknown = sorted(t for t in set(other.types) - set(self.types) if not t.startswith("(either"))
         if unknown:
             raise TeriyakiError(f"{where}: model does not know the types {unknown} of domain {domain.name!r}")
-        if not self.order_known:  # an older file: its model was trained in the domain's declaration order
-            self._index(dict(other.predicates))
-            self.order_known = True
 
 
 def _known(typ: str, vocab: Vocabulary) -> str:
