@@ -212,3 +212,18 @@ def test_the_fallback_and_the_restart_take_opposite_landmark_settings(ferry_dk: 
     assert [(landmarks, lm_preferred) for _, landmarks, lm_preferred in seen] == \
         [(first, False), (True, True), (not first, False)]
     assert seen[1][0] is None and seen[2][0] is None  # the restart: from the initial state
+
+
+@pytest.mark.parametrize(("optimal", "kept"), [(9, 9), (7, 10), (10, 10)])
+def test_satisficing_labels_go_where_most_are_optimal(optimal: int, kept: int) -> None:
+    """With 80 % or more of the solved tasks labelled optimally (bfs), the ff- and lama-first-taught ones are left
+    out; below that share every solved task is kept."""
+    from teriyaki.ipc.config import LearnConfig
+    from teriyaki.ipc.learn import _optimal_only
+
+    sources = ["bfs"] * optimal + ["ff"] * (10 - optimal)
+    pairs, labels = [f"pair{i}" for i in range(10)], [f"labels{i}" for i in range(10)]
+    got_pairs, got_labels = _optimal_only(LearnConfig(Path("x.dk"), Path("d.pddl"), []), pairs, labels, sources)
+    assert len(got_pairs) == len(got_labels) == kept
+    assert all(sources[int(p[4:])] == "bfs" for p in got_pairs) or kept == 10
+    assert [int(p[4:]) for p in got_pairs] == [int(x[6:]) for x in got_labels]

@@ -109,3 +109,21 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path) -> None:
     r = cli("pipeline", str(domain), str(bad), "--out", str(tmp_path / "out"), *SMALL, timeout=60)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "bad.pddl" in r.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_an_example_with_one_object_of_a_goal_kind_also_trains_at_twice_its_size(tmp_path: Path) -> None:
+    """Zenotravel's p01 has one plane, and a model trained on its tasks never chose between two (docs/byo_domain.md):
+    where an example's goal is about a kind it has one object of, the default scales are 1 and 2; given scales stand."""
+    from teriyaki.byo.pipeline import PipelineConfig
+    from teriyaki.domains.walks import single_goal_kinds
+
+    domain, two, one = tmp_path / "hauling.pddl", tmp_path / "two.pddl", tmp_path / "one.pddl"
+    domain.write_text(HAULING)
+    two.write_text(HAULING_EXAMPLE)
+    one.write_text(HAULING_EXAMPLE.replace(" p1 p2 - parcel", " p1 - parcel").replace(" (at p2 d2)", "")
+                   .replace(" (at p2 d1)", ""))
+    assert single_goal_kinds(domain, two) == [] and single_goal_kinds(domain, one) == ["parcel"]
+    assert PipelineConfig(domain, [two], tmp_path / "out").resolved_scales() == [1.0]
+    assert PipelineConfig(domain, [one], tmp_path / "out").resolved_scales() == [1.0, 2.0]
+    assert PipelineConfig(domain, [one], tmp_path / "out", scales=[1.0]).resolved_scales() == [1.0]
+    assert PipelineConfig(domain, [one], tmp_path / "out").generation_key()["scales"] == [1.0, 2.0]

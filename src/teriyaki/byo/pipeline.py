@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from ..atomic import atomic_write_json, atomic_write_text
 from ..domains.command import CommandGenerator
-from ..domains.walks import WalkGenerator, WalkSettings
+from ..domains.walks import WalkGenerator, WalkSettings, single_goal_kinds
 from ..ipc.config import LearnConfig
 from ..pddl import TeriyakiError, load_domain, load_problem
 
@@ -51,7 +51,8 @@ class PipelineConfig:
     init_steps: tuple[int, int] = (0, 30)
     goal_steps: tuple[int, int] = (3, 40)
     goal_size: int | None = None
-    scales: list[float] = field(default_factory=lambda: [1.0])  # object counts x the example's, taking turns
+    # object counts x the example's, taking turns; None: `default_scales`
+    scales: list[float] | None = None
     objects: list[tuple[str, int]] = field(default_factory=list)  # (type, count) for every scale
     generator_cmd: str | None = None  # instead of walks: a command printing one problem ({seed}, {size})
     sizes: list[str] = field(default_factory=lambda: ["1"])
@@ -67,8 +68,19 @@ class PipelineConfig:
 
     def generation_key(self) -> dict:
         keys = ("domain", "examples", "tasks", "held_out", "seed", "init_steps", "goal_steps", "goal_size",
-                "scales", "objects", "generator_cmd", "sizes")
-        return {k: _plain(getattr(self, k)) for k in keys}
+                "objects", "generator_cmd", "sizes")
+        return {k: _plain(getattr(self, k)) for k in keys} | {"scales": self.resolved_scales()}
+
+    def resolved_scales(self) -> list[float]:
+        """The scales given, else the example's size alone, and twice it where an example has a single object of a
+        kind its goal is about. Measured with the policy alone on the suite's tasks (docs/byo_domain.md): zenotravel,
+        whose p01 has one plane, 8 -> 17 of 20 with 1,2; where every such kind has two objects or more, 1,2 helped
+        depot (4 -> 8 of 22) but cost driverlog (13 -> 11 of 20) and logistics00 (15 -> 7 of 28)."""
+        if self.scales:
+            return list(self.scales)
+        if not self.generator_cmd and any(single_goal_kinds(self.domain, e) for e in self.examples):
+            return [1.0, 2.0]
+        return [1.0]
 
 
 def run_pipeline(cfg: PipelineConfig, command: list[str] | None = None, progress: bool = True) -> dict:
@@ -79,7 +91,8 @@ def run_pipeline(cfg: PipelineConfig, command: list[str] | None = None, progress
     for e in cfg.examples:
         load_problem(e, load_domain(cfg.domain))
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_json(out / "pipeline.json", {"command": command or sys.argv, "config": _plain(asdict(cfg))})
+    atomic_write_json(out / "pipeline.json", {"command": command or sys.argv, "config": _plain(asdict(cfg)),
+                                              "scales": cfg.resolved_scales()})
     shutil.copyfile(cfg.domain, out / "domain.pddl")
     train, test = _generate(cfg, progress)
     gen_seconds = time.perf_counter() - t0
@@ -105,7 +118,7 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
     if cfg.generator_cmd:
         texts = CommandGenerator(cfg.domain, cfg.generator_cmd, cfg.sizes).generate(n, cfg.seed)
     else:  # every (example, scale) its share; each one's tasks are distinct, and across them the objects differ
-        sources = [(e, f) for e in cfg.examples for f in cfg.scales]
+        sources = [(e, f) for e in cfg.examples for f in cfg.resolved_scales()]
         share = [n // len(sources) + (i < n % len(sources)) for i in range(len(sources))]
         for (example, scale), k in zip(sources, share):
             settings = WalkSettings(cfg.init_steps, cfg.goal_steps, cfg.goal_size, scale, tuple(cfg.objects))

@@ -33,7 +33,8 @@ def add_pipeline(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--goal-steps", metavar="MIN:MAX", help="further walk to the goal's state (default 3:40)")
     g.add_argument("--goal-size", type=int, help="goal atoms per task (default: the example's, times the scale)")
     g.add_argument("--scale", metavar="F[,F...]", help="object counts x the example's, each scale its share of the "
-                   "tasks (e.g. 1,2,3: models meet larger tasks; default 1)")
+                   "tasks (e.g. 1,2,3: models meet larger tasks; default 1, and 1,2 where the example has one "
+                   "object of a kind its goal is about)")
     g.add_argument("--objects", action="append", default=[], metavar="TYPE=N", help="N objects of TYPE (repeatable)")
     g.add_argument("--generator-cmd", metavar="'CMD {seed} {size}'", help="instead of walks: a command printing one "
                    "problem")

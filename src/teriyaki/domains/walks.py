@@ -93,6 +93,13 @@ def _goal_kinds(task: Task) -> dict[str, list[str]]:
     return {k: v for k, v in leaves.items() if about & set(v)}
 
 
+def single_goal_kinds(domain_file: str | Path, example_file: str | Path) -> list[str]:
+    """The kinds the example's goal is about (`_goal_kinds`) of which it has a single object (zenotravel's p01: one
+    plane): its tasks never show the policy a choice between two of them."""
+    domain = load_domain(domain_file)
+    return sorted(k for k, v in _goal_kinds(Task(domain, load_problem(example_file, domain))).items() if len(v) == 1)
+
+
 def _goal_shapes(task: Task) -> dict[str, set[str]]:
     """Goal predicate -> the objects of the narrowest kinds its first argument (what the goal is about) has in the
     example's goal: logistics asks where packages are, so `at` over a truck is no goal atom for its tasks."""

@@ -29,6 +29,8 @@ class LearnConfig:
     threads: int | None = None
     max_actions: int | None = 256  # applicable actions scored per training state (sampled softmax)
     teacher_share: float = 0.5  # of the time budget at most; the tasks not solved by then are left out
+    # where at least this share of the solved tasks has optimal (bfs) labels, the rest go (learn._optimal_only)
+    optimal_only: float = 0.8
 
 
 # plan-task's defaults (the function's signature and the CLI both read these)

@@ -97,25 +97,25 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
     domain = load_domain(cfg.domain)
     tasks = {str(f): Task(domain, load_problem(f, domain)) for f in cfg.tasks}  # bad input fails here, first
     with _StopFlag() as stop:  # from here on SIGTERM / Ctrl-C end the run with a readable DK
-        pairs, labels, teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
+        (pairs, labels), teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
         if not pairs and not stop.set:
             raise TeriyakiError(f"{cfg.domain}: no training task was solved by the teacher within "
                                 f"{cfg.teacher_time} s")
         net = RelationalNet(Vocabulary.of_domain(domain), RelationalConfig(cfg.hidden, cfg.iterations))
         samples = samples_of(pairs, net.vocab, cfg.max_actions, cfg.seed, labels)
         meta = {"tag": domain.name.upper(), "domain_name": domain.name, "train_tasks": len(cfg.tasks),
-                "solved_tasks": len(pairs), "teachers": teachers, "samples": len(samples), "seed": cfg.seed,
-                "teacher_seconds": round(time.perf_counter() - t0, 1)}
+                "solved_tasks": sum(teachers.values()), "trained_tasks": len(pairs), "teachers": teachers,
+                "samples": len(samples), "seed": cfg.seed, "teacher_seconds": round(time.perf_counter() - t0, 1)}
         epoch, step, loss = _fit(cfg, net, samples, meta, stop, progress, t0)
     return {**meta, "epochs": epoch, "steps": step, "train_loss": loss, "stopped": stop.set,
             "seconds": round(time.perf_counter() - t0, 1)}
 
 
 def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: bool,
-           deadline: float) -> tuple[list[Pair], list[LabelledPlan], dict]:
+           deadline: float) -> tuple[tuple[list[Pair], list[LabelledPlan]], dict]:
     """Teacher plans (and their labels) for the tasks, in order, until `deadline` (floortile's teachers alone would
-    otherwise spend the whole budget and leave an untrained DK)."""
-    pairs, labels, teachers = [], [], {}
+    otherwise spend the whole budget and leave an untrained DK); see `_optimal_only` for the ones left out."""
+    pairs, labels, teachers, sources = [], [], {}, []
     with ProcessPoolExecutor(max_workers=max(1, cfg.workers)) as pool:
         jobs = [pool.submit(_solve, str(cfg.domain), f, cfg.teacher_time, cfg.optimal_time) for f in tasks]
         for job in tqdm(jobs, desc="teacher", disable=not progress, file=sys.stderr):
@@ -133,7 +133,20 @@ def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: 
                 labels.append(LabelledPlan(actions, None if choices is None else
                                            [[task.find_action(n, a) for n, a in c] for c in choices]))
                 teachers[used] = teachers.get(used, 0) + 1
-    return pairs, labels, teachers
+                sources.append(used)
+    return _optimal_only(cfg, pairs, labels, sources), teachers
+
+
+def _optimal_only(cfg: LearnConfig, pairs: list[Pair], labels: list[LabelledPlan],
+                  sources: list[str]) -> tuple[list[Pair], list[LabelledPlan]]:
+    """Where at least `cfg.optimal_only` of the solved tasks have optimal labels, the others are left out: the
+    satisficing teachers' plans contradict them (a detour labelled right). Measured with tasks at the example's size
+    and twice it: logistics00 182 bfs and 18 ff-taught tasks, train loss 0.06, the policy alone plans 6 of the
+    suite's 28 tasks; driverlog 187 and 13, loss 0.22, 7 of 20 (see docs/byo_domain.md)."""
+    optimal = [i for i, used in enumerate(sources) if used == "bfs"]
+    if not pairs or len(optimal) == len(pairs) or len(optimal) < cfg.optimal_only * len(pairs):
+        return pairs, labels
+    return [pairs[i] for i in optimal], [labels[i] for i in optimal]
 
 
 def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: _StopFlag, progress: bool,
