@@ -160,16 +160,20 @@ def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: 
     bar = tqdm(total=total, desc="train", disable=not progress, file=sys.stderr)
 
     written = -1  # the step at which the DK was last written
+    batch_s = write_s = 0.0  # the last batch's and the last write's seconds: what ending the run still costs
 
     def write() -> None:
-        nonlocal written
+        nonlocal written, write_s
+        started = time.perf_counter()
         net.eval()
         save_dk(cfg.dk, net, {**meta, "epochs": epoch, "steps": step, "train_loss": round(ema, 4),
                               "learn_seconds": round(time.perf_counter() - t0, 1)})
-        written = step
+        written, write_s = step, time.perf_counter() - started
 
-    def over() -> bool:  # checked per batch: one epoch on elevators' samples took a minute, past the budget
-        return stop.set or time.perf_counter() - t0 >= cfg.time_budget
+    def over() -> bool:
+        """Checked per batch (one epoch on elevators' samples took a minute): the run stops while one more batch and
+        the last write still fit in the budget (checking the budget alone, elevators-sat11 learned in 900.4 s)."""
+        return stop.set or time.perf_counter() - t0 + batch_s + write_s >= cfg.time_budget
 
     while samples and epoch < cfg.epochs and not over():
         net.train()
@@ -179,7 +183,9 @@ def _fit(cfg: LearnConfig, net: RelationalNet, samples: list, meta: dict, stop: 
                 break
             for group in opt.param_groups:
                 group["lr"] = cfg.lr * (0.1 + 0.45 * (1 + math.cos(math.pi * step / total)))
+            started = time.perf_counter()
             loss = train_step(net, opt, [samples[j] for j in order[i:i + cfg.batch_size]], cfg.value_weight)
+            batch_s = time.perf_counter() - started
             step += 1
             ema = loss if step == 1 else 0.98 * ema + 0.02 * loss
             bar.update(1)
