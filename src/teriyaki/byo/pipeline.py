@@ -51,7 +51,7 @@ class PipelineConfig:
     init_steps: tuple[int, int] = (0, 30)
     goal_steps: tuple[int, int] = (3, 40)
     goal_size: int | None = None
-    # object counts x the example's, taking turns; None: `default_scales`
+    # object counts x the example's, taking turns; None: `resolved_scales` decides
     scales: list[float] | None = None
     objects: list[tuple[str, int]] = field(default_factory=list)  # (type, count) for every scale
     generator_cmd: str | None = None  # instead of walks: a command printing one problem ({seed}, {size})

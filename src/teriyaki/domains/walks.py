@@ -20,6 +20,7 @@ Tasks are distinct (a canonical hash of their initial state and goal), determini
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import random
 from dataclasses import dataclass, replace
@@ -96,8 +97,14 @@ def _goal_kinds(task: Task) -> dict[str, list[str]]:
 def single_goal_kinds(domain_file: str | Path, example_file: str | Path) -> list[str]:
     """The kinds the example's goal is about (`_goal_kinds`) of which it has a single object (zenotravel's p01: one
     plane): its tasks never show the policy a choice between two of them."""
+    return list(_single_goal_kinds(str(domain_file), str(example_file)))
+
+
+@functools.lru_cache(maxsize=16)  # the pipeline asks once per settings key it writes; each asking grounds the example
+def _single_goal_kinds(domain_file: str, example_file: str) -> tuple[str, ...]:
     domain = load_domain(domain_file)
-    return sorted(k for k, v in _goal_kinds(Task(domain, load_problem(example_file, domain))).items() if len(v) == 1)
+    kinds = _goal_kinds(Task(domain, load_problem(example_file, domain)))
+    return tuple(sorted(k for k, v in kinds.items() if len(v) == 1))
 
 
 def _goal_shapes(task: Task) -> dict[str, set[str]]:
