@@ -97,7 +97,7 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
     domain = load_domain(cfg.domain)
     tasks = {str(f): Task(domain, load_problem(f, domain)) for f in cfg.tasks}  # bad input fails here, first
     with _StopFlag() as stop:  # from here on SIGTERM / Ctrl-C end the run with a readable DK
-        (pairs, labels), teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
+        pairs, labels, teachers = _teach(cfg, tasks, stop, progress, t0 + cfg.time_budget * cfg.teacher_share)
         if not pairs and not stop.set:
             raise TeriyakiError(f"{cfg.domain}: no training task was solved by the teacher within "
                                 f"{cfg.teacher_time} s")
@@ -112,7 +112,7 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
 
 
 def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: bool,
-           deadline: float) -> tuple[tuple[list[Pair], list[LabelledPlan]], dict]:
+           deadline: float) -> tuple[list[Pair], list[LabelledPlan], dict]:
     """Teacher plans (and their labels) for the tasks, in order, until `deadline` (floortile's teachers alone would
     otherwise spend the whole budget and leave an untrained DK); see `_optimal_only` for the ones left out."""
     pairs, labels, teachers, sources = [], [], {}, []
@@ -134,7 +134,8 @@ def _teach(cfg: LearnConfig, tasks: dict[str, Task], stop: _StopFlag, progress: 
                                            [[task.find_action(n, a) for n, a in c] for c in choices]))
                 teachers[used] = teachers.get(used, 0) + 1
                 sources.append(used)
-    return _optimal_only(cfg, pairs, labels, sources), teachers
+    pairs, labels = _optimal_only(cfg, pairs, labels, sources)
+    return pairs, labels, teachers
 
 
 def _optimal_only(cfg: LearnConfig, pairs: list[Pair], labels: list[LabelledPlan],
