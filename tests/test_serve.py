@@ -301,6 +301,38 @@ def test_openai_backend_falls_back_after_a_bad_streamed_action(corruption: str) 
     assert validate(task, parse_plan(format_plan(actions))).valid
 
 
+def test_openai_backend_on_a_lazy_task_checks_each_action_before_any_grounding() -> None:
+    """`plan --backend openai` checks streamed actions on a LazyTask (each instantiated when named): the first action
+    is checked with nothing grounded; a stream that reaches the goal never grounds the task; only the fallback after
+    a bad action does, and its actions continue the plan on the lazy task."""
+    from teriyaki.pddl.lazy import LazyTask
+    from teriyaki.pddl.plan import format_plan
+    from teriyaki.planners import PLANNERS
+    from teriyaki.remote.openai_planner import OpenAIPlanner
+
+    domain = resolve_domain("joint_bar_macro")
+    grounded = Task.from_files(domain, PROBLEMS[32])
+    plan = PLANNERS["bfs"](grounded).plan
+    lines = format_plan(plan).splitlines()
+    good = LazyTask.from_files(domain, PROBLEMS[32])
+    with FakeCompletions(" " + "\n".join(lines) + "\n END") as url:
+        stream = OpenAIPlanner(url, "fake", fallback="bfs").plan(good)
+        actions = list(stream)
+    assert stream.summary.reached_goal and stream.summary.fallback_actions == 0 and good._grounded is None
+    assert [str(a) for a in actions] == [str(a) for a in plan]
+    lines[2] = "2.00100: (rotate-everything now)"
+    lazy = LazyTask.from_files(domain, PROBLEMS[32])
+    with FakeCompletions(" " + "\n".join(lines) + "\n END") as url:
+        stream = OpenAIPlanner(url, "fake", fallback="bfs").plan(lazy)
+        first = next(stream)
+        assert lazy._grounded is None and str(first) == str(plan[0])
+        actions = [first, *stream]
+    s = stream.summary
+    assert s.stop_reason == "malformed" and s.model_actions == 2 and s.fallback_actions > 0 and s.reached_goal
+    assert lazy._grounded is not None and lazy.is_goal(stream.state)
+    assert validate(grounded, parse_plan(format_plan(actions))).valid
+
+
 def test_openai_backend_unreachable_server_still_plans_by_fallback() -> None:
     from teriyaki.remote.openai_planner import OpenAIPlanner
 

@@ -56,10 +56,13 @@ def add_plan(sub: argparse._SubParsersAction) -> None:
 def run_plan(args: argparse.Namespace) -> int:
     from ..domains import resolve_domain
     from ..pddl import Task
+    from ..pddl.lazy import LazyTask
     from ..pddl.plan import ipc_line
 
     domain = resolve_domain(args.domain)
-    task = Task.from_files(domain, args.problem)
+    # A remote model's actions are checked as they arrive, each instantiated when named: the first is checked
+    # without waiting for the whole task's grounding (only a fallback grounds it).
+    task = (LazyTask if args.backend == "openai" else Task).from_files(domain, args.problem)
     backends = {"openai": _openai_planner, "hf": _hf_planner, "local": model_planner}
     stream = backends[args.backend](args, domain).plan(task)
     for i, action in enumerate(stream):

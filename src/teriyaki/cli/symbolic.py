@@ -23,11 +23,12 @@ def add_validate(sub: argparse._SubParsersAction) -> None:
 
 def run_validate(args: argparse.Namespace) -> int:
     from ..domains import resolve_domain
-    from ..pddl import Task
+    from ..pddl.lazy import LazyTask
     from ..pddl.plan import read_plan
     from ..pddl.validate import validate
 
-    task = Task.from_files(resolve_domain(args.domain), args.problem)
+    # Only the actions the plan names are instantiated (as VAL does), not the whole task.
+    task = LazyTask.from_files(resolve_domain(args.domain), args.problem)
     result = validate(task, read_plan(args.plan))
     if args.json:
         print(json.dumps({"plan": str(args.plan), **result.to_dict()}))

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import ClassVar
 
 from ..pddl import DomainModel, GroundAction, Task, TeriyakiError
+from ..pddl.lazy import LazyTask
 from ..planners.base import PlannerCancelled, cancel_scope
 
 
@@ -54,7 +55,7 @@ class PlanStream:
 
     summary_type: type[PlanSummary] = PlanSummary
 
-    def __init__(self, planner, task: Task, state: int | None) -> None:
+    def __init__(self, planner, task: Task | LazyTask, state: int | None) -> None:
         self.planner, self.task = planner, task
         self.state = task.init if state is None else state
         self.summary = self.summary_type()
@@ -123,8 +124,11 @@ class PlanStream:
         """Completes the plan from the current state with the symbolic fallback planner."""
         from ..planners import PLANNERS  # noqa: PLC0415 (model -> planners only for the fallback)
 
+        task, state = self.task, self.state
+        if isinstance(task, LazyTask):  # its actions were checked one by one; a search needs them all grounded
+            task, state = task.grounded(), task.to_grounded(state)
         try:
-            result = PLANNERS[self.planner.fallback](self.task, state=self.state, time_limit=time_limit,
+            result = PLANNERS[self.planner.fallback](task, state=state, time_limit=time_limit,
                                                      **self._fallback_options())
         except PlannerCancelled:
             self.summary.stop_reason = "cancelled"
@@ -136,7 +140,7 @@ class PlanStream:
             if self._cancelled:
                 return
             self.summary.fallback_actions += 1
-            yield self._emit(a, t0)
+            yield self._emit(a if task is self.task else self.task.find_action(a.name, a.args), t0)
         self.summary.reached_goal = self.task.is_goal(self.state)
 
 

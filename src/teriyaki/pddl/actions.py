@@ -191,34 +191,47 @@ class ActionGrounder:
                                       cost))
 
     def _ground_general(self, schema: ActionSchema, actions: list[GroundAction]) -> None:
+        caches = self._effect_plans(schema)
+        for b in self.g.bindings(schema.parameters, schema.precondition, {}):
+            action = self.instantiate(schema, b, len(actions), caches)
+            if action is not None:
+                actions.append(action)
+
+    def instantiate(self, schema: ActionSchema, b: dict[str, str], id: int,
+                    caches: list[tuple[Effect, list[str], dict]] | None = None) -> GroundAction | None:
+        """The ground action of `schema` under binding `b` (every parameter bound, types already checked), or None
+        where its precondition is false by the static facts alone or its cost is undefined: exactly what grounding
+        the whole schema makes of this binding (the lazy task instantiates one action so, `lazy.LazyTask`).
+        `caches`: each effect's grounding by the parameters it mentions, shared across bindings (joint_bar MACRO:
+        3 forall groundings per schema instead of 288)."""
         g = self.g
-        # An effect's grounding depends only on the parameters it mentions: ground it once per
-        # distinct value of those (joint_bar MACRO: 3 forall groundings per schema instead of 288).
+        pre = g.ground(schema.precondition, b)
+        cost = self.cost_of(schema, b)
+        if pre == GFALSE or cost is None:
+            return None
+        add: set[int] = set()
+        delete: set[int] = set()
+        conditional: dict[tuple, list[int]] = {}
+        for e, outer, cache in caches if caches is not None else self._effect_plans(schema):
+            key = tuple(b[v] for v in outer)
+            ground = cache.get(key)
+            if ground is None:
+                ground = cache[key] = self._ground_effect(e, b)
+            for cond, i in ground:
+                if cond == GTRUE:
+                    (add if e.is_add else delete).add(i)
+                else:
+                    slot = conditional.setdefault(cond, [0, 0])
+                    slot[0 if e.is_add else 1] |= 1 << i
+        effects = [CondEffect(Condition(c), a, d) for c, (a, d) in conditional.items()]
+        args = tuple(b[p] for p, _ in schema.parameters)
+        return GroundAction(id, schema.name, args, pre, tuple(sorted(add)), tuple(sorted(delete)), effects, cost)
+
+    @staticmethod
+    def _effect_plans(schema: ActionSchema) -> list[tuple[Effect, list[str], dict]]:
+        """Per effect: the parameters its grounding depends on, and an empty cache of its groundings by them."""
         params = [p for p, _ in schema.parameters]
-        effect_plans = [(e, [p for p in params if p in _variables(e)], {}) for e in schema.effects]
-        for b in g.bindings(schema.parameters, schema.precondition, {}):
-            pre = g.ground(schema.precondition, b)
-            cost = self.cost_of(schema, b)
-            if pre == GFALSE or cost is None:
-                continue
-            add: set[int] = set()
-            delete: set[int] = set()
-            conditional: dict[tuple, list[int]] = {}
-            for e, outer, cache in effect_plans:
-                key = tuple(b[v] for v in outer)
-                ground = cache.get(key)
-                if ground is None:
-                    ground = cache[key] = self._ground_effect(e, b)
-                for cond, i in ground:
-                    if cond == GTRUE:
-                        (add if e.is_add else delete).add(i)
-                    else:
-                        slot = conditional.setdefault(cond, [0, 0])
-                        slot[0 if e.is_add else 1] |= 1 << i
-            effects = [CondEffect(Condition(c), a, d) for c, (a, d) in conditional.items()]
-            args = tuple(b[p] for p in params)
-            actions.append(GroundAction(len(actions), schema.name, args, pre, tuple(sorted(add)),
-                                        tuple(sorted(delete)), effects, cost))
+        return [(e, [p for p in params if p in _variables(e)], {}) for e in schema.effects]
 
     def _ground_effect(self, e: Effect, b: dict[str, str]) -> list[tuple[tuple, int]]:
         out = []

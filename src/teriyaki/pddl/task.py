@@ -27,16 +27,26 @@ from .lifted import ActionSchema, And, Atom, DomainModel, Eq, Formula, Not, Prob
 from .syntax import load_domain, load_problem
 
 if TYPE_CHECKING:
+    from typing import Self
+
     from .axioms import AxiomEvaluator
 
 State = NewType("State", int)
 _SUCCESSOR_CACHE_LIMIT = 2_000_000  # states; ~0.5 GB for joint_bar, whose whole space is ~3e5 states
 
 
-class Task:
-    """A grounded planning task (domain + problem)."""
+class TaskSemantics:
+    """What a task is before any action is grounded, and the simulator every task shares: the objects and their
+    types, the static facts, the atom table a state's bits index, and `is_applicable` / `apply` / `is_goal` with
+    the explanations the validator and SPEM print. `Task` grounds every action on top of it; `lazy.LazyTask`
+    instantiates only the actions it is asked about."""
 
-    def __init__(self, domain: DomainModel, problem: ProblemModel) -> None:
+    atoms: list[tuple[str, ...]]
+    atom_index: dict[tuple[str, ...], int]
+    grounder: Grounder
+    goal: Condition
+
+    def _read_task(self, domain: DomainModel, problem: ProblemModel) -> None:
         self.domain, self.problem = domain, problem
         self.objects: dict[str, str] = {**domain.constants, **problem.objects}
         self.objects_of_type = _objects_of_type(self.objects, domain.types)
@@ -44,11 +54,106 @@ class Task:
         self.derived_predicates = {a.pred for a in domain.axioms}
         self.static_predicates = set(domain.predicates) - changed - self.derived_predicates
         self.static_facts = {(a.pred, *a.args) for a in problem.init if a.pred in self.static_predicates}
+        # Costs count where the problem asks for them (`:metric minimize (total-cost)`), as in FD and VAL.
+        self.metric = problem.metric
+
+    def atom_id(self, atom: tuple[str, ...]) -> int:
+        """The index of a fluent atom (added to the table if new); a state's bit `i` is atom `i`."""
+        return _intern(self.atoms, self.atom_index, atom)
+
+    def with_goal(self, facts: Iterable[tuple[str, ...]]) -> Self:
+        """The same task with another (conjunctive) goal; grounding and caches are shared."""
+        other = copy.copy(self)
+        goal = And(tuple(Atom(f[0], tuple(f[1:])) for f in sorted(facts)))
+        other.problem = dataclasses.replace(self.problem, goal=goal)
+        other.goal = Condition(self.grounder.ground(goal, {}))
+        return other
+
+    # ------------------------------------------------------------ the simulator
+    @staticmethod
+    def is_applicable(state: int, action: GroundAction) -> bool:
+        """Whether `action`'s precondition holds in `state`."""
+        return action.pre.holds(state)
+
+    @staticmethod
+    def apply(state: int, action: GroundAction) -> State:
+        """Successor state; assumes `action` is applicable (check with `is_applicable`)."""
+        add, delete = action.add, action.delete
+        hits = state & action._trigger_mask
+        while hits:
+            bit = hits & -hits
+            hits ^= bit
+            for ce in action._triggered[bit]:
+                if ce.cond.holds(state):
+                    add |= ce.add
+                    delete |= ce.delete
+        for ce in action._always:
+            if ce.cond.holds(state):
+                add |= ce.add
+                delete |= ce.delete
+        return State((state & ~delete) | add)
+
+    def derive(self, basic: int) -> State:
+        """The state with `basic`'s basic atoms and the derived atoms they imply (here: none)."""
+        return State(basic)
+
+    def is_goal(self, state: int) -> bool:
+        """Whether the goal holds in `state`."""
+        return self.goal.holds(state)
+
+    # ------------------------------------------------------------ conversions
+    def facts(self, state: int) -> list[tuple[str, ...]]:
+        """The fluent atoms true in `state`, as (predicate, arg, ...) tuples, in atom order."""
+        out, i = [], 0
+        while state:
+            if state & 1:
+                out.append(self.atoms[i])
+            state >>= 1
+            i += 1
+        return out
+
+    def state_from_facts(self, facts: Iterable[tuple[str, ...]]) -> State:
+        """The state in which exactly these fluent facts hold (static facts are checked, not stored; derived atoms
+        are recomputed from the others)."""
+        s = 0
+        for f in facts:
+            if f[0] in self.static_predicates:
+                continue
+            s |= 1 << self.atom_id(tuple(f))
+        return self.derive(s)
+
+    def holds(self, state: int, atom: tuple[str, ...]) -> bool:
+        """Whether fact `atom` (static or fluent) holds in `state`."""
+        if atom[0] in self.static_predicates:
+            return atom in self.static_facts
+        i = self.atom_index.get(atom)
+        return i is not None and bool(state >> i & 1)
+
+    # ------------------------------------------------------------ explanations (validator, SPEM logs)
+    def unsatisfied(self, f: Formula, binding: dict[str, str], state: int) -> list[str]:
+        """The literals of `f` (under `binding`) that are false in `state`, ground and printable."""
+        out = []
+        for c in conjuncts(f):
+            if not self._true(c, binding, state):
+                out.append(_show(c, binding))
+        return out
+
+    def _true(self, f: Formula, b: dict[str, str], state: int) -> bool:
+        return evaluate(self.grounder.ground(f, b), state)
+
+    def goal_unsatisfied(self, state: int) -> list[str]:
+        """The goal's conditions that do not hold in `state`, as text (for the validator's and SPEM's messages)."""
+        return self.unsatisfied(self.problem.goal, {}, state)
+
+
+class Task(TaskSemantics):
+    """A grounded planning task (domain + problem)."""
+
+    def __init__(self, domain: DomainModel, problem: ProblemModel) -> None:
+        self._read_task(domain, problem)
         self.init_only = init_only_atoms(domain, self.static_predicates | self.derived_predicates)
         init_dependent = init_only_predicates(domain, self.init_only)
         self.init_only_facts = frozenset((a.pred, *a.args) for a in problem.init if a.pred in init_dependent)
-        # Costs count where the problem asks for them (`:metric minimize (total-cost)`), as in FD and VAL.
-        self.metric = problem.metric
         costs = tuple(sorted(problem.functions.items())) if problem.metric else None
         key = (tuple(self.objects.items()), frozenset(self.static_facts), self.init_only_facts, costs)
         # A grounding pruned by reachability (large tasks only, grounding.REACHABILITY_AFTER) holds for its own
@@ -86,53 +191,18 @@ class Task:
         d = domain if isinstance(domain, DomainModel) else load_domain(domain)
         return cls(d, load_problem(problem, d))
 
-    def atom_id(self, atom: tuple[str, ...]) -> int:
-        """The index of a fluent atom (added to the table if new); a state's bit `i` is atom `i`."""
-        return _intern(self.atoms, self.atom_index, atom)
-
-    def with_goal(self, facts: Iterable[tuple[str, ...]]) -> Task:
-        """The same task with another (conjunctive) goal; grounding and caches are shared."""
-        other = copy.copy(self)
-        goal = And(tuple(Atom(f[0], tuple(f[1:])) for f in sorted(facts)))
-        other.problem = dataclasses.replace(self.problem, goal=goal)
-        other.goal = Condition(self.grounder.ground(goal, {}))
-        return other
-
     # ------------------------------------------------------------ the simulator
     def applicable_actions(self, state: int) -> list[GroundAction]:
         """The ground actions whose preconditions hold in `state` (the one simulator every user shares)."""
         return self._generator.applicable(state)
 
-    @staticmethod
-    def is_applicable(state: int, action: GroundAction) -> bool:
-        """Whether `action`'s precondition holds in `state`."""
-        return action.pre.holds(state)
-
-    @staticmethod
-    def apply(state: int, action: GroundAction) -> State:
-        """Successor state; assumes `action` is applicable (check with `is_applicable`)."""
-        add, delete = action.add, action.delete
-        hits = state & action._trigger_mask
-        while hits:
-            bit = hits & -hits
-            hits ^= bit
-            for ce in action._triggered[bit]:
-                if ce.cond.holds(state):
-                    add |= ce.add
-                    delete |= ce.delete
-        for ce in action._always:
-            if ce.cond.holds(state):
-                add |= ce.add
-                delete |= ce.delete
-        return State((state & ~delete) | add)
-
     def _apply_and_derive(self, state: int, action: GroundAction) -> State:
-        return State(self.axioms.derive(Task.apply(state, action)))
+        return State(self.axioms.derive(TaskSemantics.apply(state, action)))
 
     def basic_successor(self, state: int, action: GroundAction) -> int:
         """The successor's basic atoms only (derived ones cleared, not recomputed; `derive` completes it): a search
         skips a successor it has seen before paying for its axioms. Without axioms, the successor itself."""
-        s = Task.apply(state, action)
+        s = TaskSemantics.apply(state, action)
         return s & ~self.axioms.derived_mask if self.axioms is not None else s
 
     def derive(self, basic: int) -> State:
@@ -155,63 +225,15 @@ class Task:
         """Forget the cached successors (memory for long searches)."""
         self._successors.clear()
 
-    def is_goal(self, state: int) -> bool:
-        """Whether the goal holds in `state`."""
-        return self.goal.holds(state)
-
     def successors(self, state: int) -> Iterator[tuple[GroundAction, State]]:
         """(action, next state) for every action applicable in `state`."""
         for a in self._generator.applicable(state):
             yield a, self.apply(state, a)
 
-    # ------------------------------------------------------------ conversions
-    def facts(self, state: int) -> list[tuple[str, ...]]:
-        """The fluent atoms true in `state`, as (predicate, arg, ...) tuples, in atom order."""
-        out, i = [], 0
-        while state:
-            if state & 1:
-                out.append(self.atoms[i])
-            state >>= 1
-            i += 1
-        return out
-
-    def state_from_facts(self, facts: Iterable[tuple[str, ...]]) -> State:
-        """The state in which exactly these fluent facts hold (static facts are checked, not stored; derived atoms
-        are recomputed from the others)."""
-        s = 0
-        for f in facts:
-            if f[0] in self.static_predicates:
-                continue
-            s |= 1 << self.atom_id(tuple(f))
-        return State(self.axioms.derive(s) if self.axioms else s)
-
-    def holds(self, state: int, atom: tuple[str, ...]) -> bool:
-        """Whether fact `atom` (static or fluent) holds in `state`."""
-        if atom[0] in self.static_predicates:
-            return atom in self.static_facts
-        i = self.atom_index.get(atom)
-        return i is not None and bool(state >> i & 1)
-
     def find_action(self, name: str, args: tuple[str, ...]) -> GroundAction | None:
         """The ground action `(name args)`, or None if the task has none such (not grounded: its static precondition is
         false)."""
         return self.action_index.get((name, tuple(args)))
-
-    # ------------------------------------------------------------ explanations (validator, SPEM logs)
-    def unsatisfied(self, f: Formula, binding: dict[str, str], state: int) -> list[str]:
-        """The literals of `f` (under `binding`) that are false in `state`, ground and printable."""
-        out = []
-        for c in conjuncts(f):
-            if not self._true(c, binding, state):
-                out.append(_show(c, binding))
-        return out
-
-    def _true(self, f: Formula, b: dict[str, str], state: int) -> bool:
-        return evaluate(self.grounder.ground(f, b), state)
-
-    def goal_unsatisfied(self, state: int) -> list[str]:
-        """The goal's conditions that do not hold in `state`, as text (for the validator's and SPEM's messages)."""
-        return self.unsatisfied(self.problem.goal, {}, state)
 
 
 @contextlib.contextmanager
@@ -275,7 +297,7 @@ def _objects_of_type(objects: dict[str, str], types: dict[str, str | None]) -> d
     return out
 
 
-def _cost_function(task: Task) -> Callable[[ActionSchema, dict[str, str]], float | None] | None:
+def _cost_function(task: TaskSemantics) -> Callable[[ActionSchema, dict[str, str]], float | None] | None:
     """A ground action's cost: with a metric, the sum of its schema's total-cost terms (static function values
     from :init; none: 0); without one, 1 (plan length), as Fast Downward and VAL count. None where a term has no
     value in :init: such an action is not grounded (VAL could not count it; elevators' `travel-slow` is defined

@@ -4,9 +4,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 from .plan import Step
 from .task import State, Task
+
+if TYPE_CHECKING:
+    from .lazy import LazyTask
 
 
 @dataclass
@@ -40,9 +44,10 @@ class ValidationResult:
                 "failure": asdict(self.failure) if self.failure else None}
 
 
-def validate(task: Task, plan: Sequence[Step]) -> ValidationResult:
+def validate(task: Task | LazyTask, plan: Sequence[Step]) -> ValidationResult:
     """Replay `plan` on the shared simulator from the initial state: every step must name a known action with well-
-    typed objects whose precondition holds, and the goal must hold at the end."""
+    typed objects whose precondition holds, and the goal must hold at the end. A `LazyTask` instantiates only the
+    actions the plan names (what `teriyaki validate` uses); a `Task` has them all grounded already."""
     state = task.init
     cost: float = 0
     for i, step in enumerate(plan, start=1):
@@ -60,7 +65,7 @@ def validate(task: Task, plan: Sequence[Step]) -> ValidationResult:
     return ValidationResult(True, len(plan), None, state, cost)
 
 
-def _step_problem(task: Task, state: int, step: Step) -> tuple[str, str, list[str]] | None:
+def _step_problem(task: Task | LazyTask, state: int, step: Step) -> tuple[str, str, list[str]] | None:
     """Why `step` cannot be applied in `state` (kind, message, unsatisfied literals), or None if it can."""
     schema = task.domain.actions.get(step.name)
     if schema is None:

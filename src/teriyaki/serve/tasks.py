@@ -14,6 +14,7 @@ from ..domains import is_joint_bar
 from ..domains.joint_bar import generate_texts
 from ..pddl import DomainModel, Task, TeriyakiError, load_problem_text
 from ..pddl.grounding import conjuncts
+from ..pddl.lazy import LazyTask
 
 _ATOM = re.compile(r"\(\s*([^\s()]+)((?:\s+[^\s()]+)*)\s*\)")
 _templates: dict[int, str] = {}
@@ -27,7 +28,7 @@ def parse_facts(text: str, where: str) -> list[tuple[str, ...]]:
     return atoms
 
 
-def check_facts(task: Task, facts: list[tuple[str, ...]], where: str) -> None:
+def check_facts(task: Task | LazyTask, facts: list[tuple[str, ...]], where: str) -> None:
     """Every fact names a known predicate with its arity and known objects (else one line, the first)."""
     preds = task.domain.predicates
     for f in facts:
@@ -51,8 +52,10 @@ def template_problem(domain: DomainModel) -> str | None:
 
 
 def build_task(domain: DomainModel, problem: str | None, state: list[str] | str | None = None,
-               goal: list[str] | str | None = None, max_objects: int | None = None) -> Task:
-    """`problem`'s task, with `state` / `goal` (facts) replacing its initial state and goal."""
+               goal: list[str] | str | None = None, max_objects: int | None = None,
+               lazy: bool = False) -> Task | LazyTask:
+    """`problem`'s task, with `state` / `goal` (facts) replacing its initial state and goal; with `lazy`, a task
+    that instantiates only the actions it is asked about (a plan's check)."""
     if problem is None:
         problem = template_problem(domain)
         if problem is None:
@@ -62,7 +65,7 @@ def build_task(domain: DomainModel, problem: str | None, state: list[str] | str 
     model = load_problem_text(problem, domain, "problem")
     if max_objects is not None and len(model.objects) > max_objects:
         raise TeriyakiError(f"problem: {len(model.objects)} objects; this server allows at most {max_objects}")
-    task = Task(domain, model)  # a fresh object per request (the grounding is shared): safe to change
+    task = (LazyTask if lazy else Task)(domain, model)  # a fresh object per request (the grounding is shared)
     if state is not None:
         facts = parse_facts(_joined(state), "state")
         check_facts(task, facts, "state")

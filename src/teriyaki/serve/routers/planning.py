@@ -74,7 +74,7 @@ async def validate_plan(request: Request) -> dict:
 
     def check():
         _, domain = state.registry.domain(req.domain)
-        task = build_task(domain, req.problem, req.state, req.goal, state.limits.objects)
+        task = build_task(domain, req.problem, req.state, req.goal, state.limits.objects, lazy=True)
         return validate(task, parse_plan(req.plan, "plan")).to_dict()
 
     return await prepared(state, check)

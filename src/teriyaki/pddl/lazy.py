@@ -1,0 +1,94 @@
+"""The task without its grounding: ground actions instantiated one at a time, when they are named.
+
+Checking a plan needs only the actions the plan names, as VAL instantiates them; grounding every action first
+costs what the task's whole grounding costs (caldera, folding, labyrinth: 6 s to over 120 s where VAL takes 0.1 s).
+`LazyTask` answers "is `(name args)` applicable in this state, and what is its successor" by grounding that one
+binding with the code that grounds a whole schema (`ActionGrounder.instantiate`, one source of semantics), over an
+atom table that grows as actions and derived atoms name new atoms (an atom not in the table is false in every state
+built so far). Derived predicates are evaluated per state over its true atoms (`axioms_lifted.LiftedAxioms`).
+
+Used where actions arrive by name: `validate`, `/v1/validate`, `plan --backend openai`'s per-action check (whose
+fallback grounds the task only once it is needed: `grounded`, `to_grounded`). Search, the decoder's mask and whatever
+needs every applicable action use `Task`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .actions import ActionGrounder, Condition, GroundAction
+from .grounding import Grounder, StaticIndex
+from .lifted import DomainModel, ProblemModel
+from .syntax import load_domain, load_problem
+from .task import State, Task, TaskSemantics, _cost_function
+
+
+class LazyTask(TaskSemantics):
+    """A planning task whose ground actions are made on demand (`find_action`); the simulator is `Task`'s."""
+
+    def __init__(self, domain: DomainModel, problem: ProblemModel) -> None:
+        self._read_task(domain, problem)
+        self.atoms: list[tuple[str, ...]] = []
+        self.atom_index: dict[tuple[str, ...], int] = {}
+        self.grounder = Grounder(self.static_predicates, StaticIndex(self.static_facts), self.objects_of_type,
+                                 self.atom_id)
+        self._instantiate = ActionGrounder(self.grounder, self.atom_id, _cost_function(self)).instantiate  # type: ignore[arg-type]
+        self._found: dict[tuple[str, tuple[str, ...]], GroundAction | None] = {}
+        self._grounded: Task | None = None
+        self.axioms = None
+        if domain.axioms:
+            from .axioms_lifted import LiftedAxioms  # noqa: PLC0415 (only domains with derived predicates need it)
+
+            self.axioms = LiftedAxioms(self)
+            self.apply = self._apply_and_derive  # type: ignore[method-assign]
+        init = 0
+        for a in sorted(problem.init, key=str):
+            if a.pred not in self.static_predicates:
+                init |= 1 << self.atom_id((a.pred, *a.args))
+        self.init = self.derive(init)
+        self.goal = Condition(self.grounder.ground(problem.goal, {}))
+
+    @classmethod
+    def from_files(cls, domain: str | Path | DomainModel, problem: str | Path) -> LazyTask:
+        """The lazy task of a domain (file or parsed model) and a problem file."""
+        d = domain if isinstance(domain, DomainModel) else load_domain(domain)
+        return cls(d, load_problem(problem, d))
+
+    def find_action(self, name: str, args: tuple[str, ...]) -> GroundAction | None:
+        """The ground action `(name args)`, made now if it was not asked for before; None where the task has none
+        such: an unknown name, a wrong arity, an argument not of its parameter's type, a precondition false by the
+        static facts alone or an undefined cost (as `Task.find_action`, whose grounding leaves those out)."""
+        key = (name, tuple(args))
+        if key in self._found:
+            return self._found[key]
+        action = None
+        schema = self.domain.actions.get(name)
+        typed = self.grounder.typed_sets
+        if schema is not None and len(args) == len(schema.parameters) and all(
+                a in typed.get(t, ()) for a, (_, t) in zip(args, schema.parameters)):
+            binding = {v: a for (v, _), a in zip(schema.parameters, args)}
+            action = self._instantiate(schema, binding, len(self._found))
+        self._found[key] = action
+        return action
+
+    def derive(self, basic: int) -> State:
+        """The state with `basic`'s basic atoms and the derived atoms they imply."""
+        return State(self.axioms.derive(basic) if self.axioms is not None else basic)
+
+    def _apply_and_derive(self, state: int, action: GroundAction) -> State:
+        return State(self.axioms.derive(TaskSemantics.apply(state, action)))
+
+    # ------------------------------------------------------------ to the grounded task and back
+    def grounded(self) -> Task:
+        """The same task with every action grounded (made on first call), for search or a fallback planner."""
+        if self._grounded is None:
+            self._grounded = Task(self.domain, self.problem)
+        return self._grounded
+
+    def to_grounded(self, state: int) -> State:
+        """`state` as a state of `grounded()` (the atom tables differ)."""
+        return self.grounded().state_from_facts(self.facts(state))
+
+    def from_grounded(self, state: int) -> State:
+        """A state of `grounded()` as a state of this task."""
+        return self.state_from_facts(self.grounded().facts(state))
