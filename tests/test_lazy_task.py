@@ -11,8 +11,8 @@ import subprocess
 from pathlib import Path
 
 import pytest
-from conftest import PROBLEMS, REF_DOMAINS, REFERENCE
 import test_pddl_features as features
+from conftest import PROBLEMS, REF_DOMAINS, REFERENCE
 
 from teriyaki.pddl import Task, load_domain, load_domain_text, load_problem, load_problem_text
 from teriyaki.pddl.lazy import LazyTask
