@@ -116,17 +116,26 @@ def ours_check(domain: Path, problem: Path, plan: Path) -> dict:
     return row
 
 
-def in_process_check(domain: Path, problem: Path, plan: Path) -> float | None:
-    """Seconds of the plan's replay in-process (reading excluded; the lazy task's start included), best of 3."""
+def in_process_check(domain: Path, problem: Path, plan: Path) -> dict:
+    """In-process seconds, reading excluded, best of 3: `check_s` the plan's replay on a fresh lazy task (its start
+    included), `first_s` the first action's check alone (instantiated and tested in the initial state, as
+    `plan --backend openai` checks the first streamed action once the task is read)."""
     code = ("import sys, time\nfrom teriyaki.pddl import load_domain, load_problem\n"
             "from teriyaki.pddl.lazy import LazyTask\nfrom teriyaki.pddl.plan import read_plan\n"
             "from teriyaki.pddl.validate import validate\n"
             "d = load_domain(sys.argv[1]); p = load_problem(sys.argv[2], d); plan = read_plan(sys.argv[3])\n"
-            "best = 1e9\nfor _ in range(3):\n    t = time.perf_counter(); validate(LazyTask(d, p), plan)\n"
-            "    best = min(best, time.perf_counter() - t)\nprint('CHECK', best)")
+            "best = first = 1e9\nfor _ in range(3):\n    t = time.perf_counter(); validate(LazyTask(d, p), plan)\n"
+            "    best = min(best, time.perf_counter() - t)\n    if plan:\n        task = LazyTask(d, p)\n"
+            "        t = time.perf_counter(); a = task.find_action(plan[0].name, plan[0].args)\n"
+            "        ok = a is not None and task.is_applicable(task.init, a)\n"
+            "        first = min(first, time.perf_counter() - t)\n"
+            "print('CHECK', best, first if plan else -1)")
     status, out, _ = run_child([sys.executable, "-c", code, str(domain), str(problem), str(plan)], CHECK_LIMIT)
-    m = re.search(r"^CHECK ([\d.e-]+)$", out, flags=re.MULTILINE)
-    return round(float(m.group(1)), 5) if m else None
+    m = re.search(r"^CHECK ([\d.e-]+) ([\d.e-]+)$", out, flags=re.MULTILINE)
+    if not m:
+        return {"check_s": None}
+    first = float(m.group(2))
+    return {"check_s": round(float(m.group(1)), 5), "first_s": round(first, 5) if first >= 0 else None}
 
 
 def damaged(plan_text: str) -> str:
@@ -154,7 +163,7 @@ def measure(args: argparse.Namespace) -> None:
                 plan = Path(tmp) / f"{kind}.plan"
                 plan.write_text(body)
                 val, ours = val_check(domain, problem, plan), ours_check(domain, problem, plan)
-                ours["check_s"] = in_process_check(domain, problem, plan)
+                ours.update(in_process_check(domain, problem, plan))
             row = {"task": name, "plan": kind, "val": val, "ours": ours, "commit": head_commit()}
             _append(CHECKS, row)
             agree = "agree" if val["valid"] == ours.get("valid") else "DISAGREE"
@@ -212,6 +221,8 @@ def _section(rows: list[dict]) -> str:
         f"{max(r['val']['s'] for r in measured):.2f} s |",
         f"| in-process check <= VAL's whole process | {len(inproc_ok)} of {len(inproc)} "
         f"({100 * len(inproc_ok) / max(len(inproc), 1):.1f} %) |",
+        f"| first action checked in-process (lama's plans), worst | "
+        f"{max((r['ours'].get('first_s') or 0 for r in measured), default=0):.4f} s |",
         f"| peak memory within max(2x VAL's, 100 MB) | {len(mem_ok)} of {len(measured)} |",
         f"| verdicts unlike VAL's | {len(verdicts)} |",
         f"| costs unlike VAL's (both valid) | {len(costs)} |",

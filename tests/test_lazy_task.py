@@ -61,8 +61,8 @@ def pair(domain: str | Path, problem: str | Path) -> tuple[Task, LazyTask]:
         d = load_domain(domain)
         p = load_problem(problem, d)
     else:
-        d = load_domain_text(domain, "d.pddl")
-        p = load_problem_text(problem, d, "p.pddl")
+        d = load_domain_text(domain, "lazy-d.pddl")  # not test_pddl_features' name: its warnings are said once
+        p = load_problem_text(problem, d, "lazy-p.pddl")
     return Task(d, p), LazyTask(d, p)
 
 
@@ -168,3 +168,23 @@ def test_lazy_and_grounded_tasks_agree_on_suite_tasks(suite: Path, name: str) ->
     problem = suite / folder / f"{stem}.pddl"
     task, lazy = pair(domain_file(suite / folder, problem), problem)
     agree(task, lazy, random.Random(name), walks=3, length=15)
+
+
+def test_validate_is_lazy_and_imports_neither_torch_nor_numpy(tmp_path: Path) -> None:
+    """`teriyaki validate` instantiates only the plan's actions and starts without the model's libraries."""
+    import sys
+
+    files = []
+    for name, text in (("d.pddl", CONST_DOMAIN), ("p.pddl", CONST_PROBLEM),
+                       ("plan", "(drive home p1)\n(load k1 p1)\n")):
+        (tmp_path / name).write_text(text)
+        files.append(str(tmp_path / name))
+    code = ("import sys\nfrom teriyaki.cli import main\nfrom teriyaki.pddl import lazy\nmade = []\n"
+            "find = lazy.LazyTask.find_action\n"
+            "def spy(self, name, args):\n    made.append(name)\n    return find(self, name, args)\n"
+            "lazy.LazyTask.find_action = spy\n"
+            "code = main(['validate', *sys.argv[1:]])\n"
+            "print(code, made, sorted(m for m in ('torch', 'numpy') if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code, *files], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "1 ['drive', 'load'] []"  # invalid (goal), two actions made

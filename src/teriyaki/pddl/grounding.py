@@ -229,6 +229,29 @@ class Grounder:
             return _and(parts) if f.universal else _or(parts)
         raise TypeError(f"not a formula: {f!r}")
 
+    def holds(self, f: Formula, b: Binding, fluent: Callable[[tuple[str, ...]], bool]) -> bool:
+        """Whether `f` holds under `b`, `fluent` telling which fluent atoms are true: `evaluate(self.ground(f, b), s)`
+        in one pass that stops at the first part that decides, interning no atom (the lazy task's axioms test nested
+        quantifiers over every object per binding: philosophers' `blocked`)."""
+        if isinstance(f, Atom):
+            atom = (f.pred, *(b.get(a, a) for a in f.args))
+            return atom in self.static.facts if f.pred in self.static_preds else fluent(atom)
+        if isinstance(f, Eq):
+            return b.get(f.left, f.left) == b.get(f.right, f.right)
+        if isinstance(f, Not):
+            return not self.holds(f.arg, b, fluent)
+        if isinstance(f, And):
+            return all(self.holds(a, b, fluent) for a in f.args)
+        if isinstance(f, Or):
+            return any(self.holds(a, b, fluent) for a in f.args)
+        if isinstance(f, Quantified):
+            names = [v for v, _ in f.variables]
+            domains = [self.objects_of_type.get(t, []) for _, t in f.variables]
+            parts = (self.holds(f.body, {**b, **dict(zip(names, vals))}, fluent)
+                     for vals in itertools.product(*domains))
+            return all(parts) if f.universal else any(parts)
+        raise TypeError(f"not a formula: {f!r}")
+
 
 def _and(parts) -> tuple:
     out = []

@@ -17,8 +17,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from .actions import ActionGrounder, Condition, GroundAction
+from .axioms import _uses
 from .grounding import Grounder, StaticIndex
-from .lifted import DomainModel, ProblemModel
+from .lifted import DomainModel, Formula, ProblemModel
 from .syntax import load_domain, load_problem
 from .task import State, Task, TaskSemantics, _cost_function
 
@@ -36,11 +37,18 @@ class LazyTask(TaskSemantics):
         self._found: dict[tuple[str, tuple[str, ...]], GroundAction | None] = {}
         self._grounded: Task | None = None
         self.axioms = None
+        self._action_preds: frozenset[str] | None = None  # the derived predicates a state carries (None: all)
         if domain.axioms:
             from .axioms_lifted import LiftedAxioms  # noqa: PLC0415 (only domains with derived predicates need it)
 
             self.axioms = LiftedAxioms(self)
             self.apply = self._apply_and_derive  # type: ignore[method-assign]
+            # What actions read (preconditions, effect conditions) is derived in every state; what only the goal reads
+            # (psr's `fed` and the `upstream` closure it needs) when a state is completed for the goal or shown.
+            read = {p for a in domain.actions.values() for f in (a.precondition, *(e.condition for e in a.effects))
+                    for p, _ in _uses(f, False)}
+            needed = self.axioms.needs(read)
+            self._action_preds = needed if needed != self.axioms.derived else None
         init = 0
         for a in sorted(problem.init, key=str):
             if a.pred not in self.static_predicates:
@@ -72,11 +80,33 @@ class LazyTask(TaskSemantics):
         return action
 
     def derive(self, basic: int) -> State:
-        """The state with `basic`'s basic atoms and the derived atoms they imply."""
-        return State(self.axioms.derive(basic) if self.axioms is not None else basic)
+        """The state with `basic`'s basic atoms and the derived atoms that actions read (all of them where the goal
+        reads no other: `complete` adds the rest)."""
+        return State(self.axioms.derive(basic, self._action_preds) if self.axioms is not None else basic)
 
     def _apply_and_derive(self, state: int, action: GroundAction) -> State:
-        return State(self.axioms.derive(TaskSemantics.apply(state, action)))
+        return State(self.axioms.derive(TaskSemantics.apply(state, action), self._action_preds))
+
+    def complete(self, state: int) -> State:
+        """`state` with every derived atom that holds in it (a lazy state carries only those actions read)."""
+        return State(state if self._action_preds is None else self.axioms.derive(state))
+
+    # ------------------------------------------------------------ what reads a whole state: completed first
+    def is_goal(self, state: int) -> bool:
+        """Whether the goal holds in `state`."""
+        return self.goal.holds(self.complete(state))
+
+    def facts(self, state: int) -> list[tuple[str, ...]]:
+        """The fluent atoms true in `state` (derived ones included), in atom order."""
+        return super().facts(self.complete(state))
+
+    def holds(self, state: int, atom: tuple[str, ...]) -> bool:
+        """Whether fact `atom` (static, basic or derived) holds in `state`."""
+        return super().holds(self.complete(state), atom)
+
+    def unsatisfied(self, f: Formula, binding: dict[str, str], state: int) -> list[str]:
+        """The literals of `f` (under `binding`) that are false in `state`, ground and printable."""
+        return super().unsatisfied(f, binding, self.complete(state))
 
     # ------------------------------------------------------------ to the grounded task and back
     def grounded(self) -> Task:

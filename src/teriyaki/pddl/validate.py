@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
 from .plan import Step
-from .task import State, Task
+from .task import GroundAction, State, Task
 
 if TYPE_CHECKING:
     from .lazy import LazyTask
@@ -51,11 +51,10 @@ def validate(task: Task | LazyTask, plan: Sequence[Step]) -> ValidationResult:
     state = task.init
     cost: float = 0
     for i, step in enumerate(plan, start=1):
-        problem = _step_problem(task, state, step)
+        action, problem = _step_action(task, state, step)
         if problem is not None:
             kind, message, unsat = problem
             return ValidationResult(False, i - 1, Failure(i, step.line or None, kind, message, unsat), state, cost)
-        action = task.find_action(step.name, step.args)
         state = task.apply(state, action)
         cost += action.cost
     if not task.is_goal(state):
@@ -65,22 +64,23 @@ def validate(task: Task | LazyTask, plan: Sequence[Step]) -> ValidationResult:
     return ValidationResult(True, len(plan), None, state, cost)
 
 
-def _step_problem(task: Task | LazyTask, state: int, step: Step) -> tuple[str, str, list[str]] | None:
-    """Why `step` cannot be applied in `state` (kind, message, unsatisfied literals), or None if it can."""
+def _step_action(task: Task | LazyTask, state: int,
+                 step: Step) -> tuple[GroundAction | None, tuple[str, str, list[str]] | None]:
+    """The action of `step` if it can be applied in `state`, else why not (kind, message, unsatisfied literals)."""
     schema = task.domain.actions.get(step.name)
     if schema is None:
-        return "unknown-action", f"unknown action '{step.name}' in {step}", []
+        return None, ("unknown-action", f"unknown action '{step.name}' in {step}", [])
     if len(step.args) != len(schema.parameters):
         n = len(schema.parameters)
-        return "arity", f"action '{step.name}' takes {n} arguments, got {len(step.args)} in {step}", []
+        return None, ("arity", f"action '{step.name}' takes {n} arguments, got {len(step.args)} in {step}", [])
     for arg, (var, typ) in zip(step.args, schema.parameters):
         if arg not in task.objects:
-            return "unknown-object", f"unknown object '{arg}' in {step}", []
+            return None, ("unknown-object", f"unknown object '{arg}' in {step}", [])
         if arg not in task.grounder.typed_sets.get(typ, ()):
-            return "type", f"object '{arg}' is not of type '{typ}' (parameter {var}) in {step}", []
+            return None, ("type", f"object '{arg}' is not of type '{typ}' (parameter {var}) in {step}", [])
     action = task.find_action(step.name, step.args)
     if action is None or not task.is_applicable(state, action):
         binding = dict(zip((v for v, _ in schema.parameters), step.args))
         unsat = task.unsatisfied(schema.precondition, binding, state)
-        return "precondition", f"precondition of {step} not satisfied: {' '.join(unsat)}", unsat
-    return None
+        return None, ("precondition", f"precondition of {step} not satisfied: {' '.join(unsat)}", unsat)
+    return action, None
