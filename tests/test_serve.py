@@ -333,6 +333,44 @@ def test_openai_backend_on_a_lazy_task_checks_each_action_before_any_grounding()
     assert validate(grounded, parse_plan(format_plan(actions))).valid
 
 
+def test_spem_on_a_lazy_task_with_a_remote_model_checks_and_replans_without_grounding() -> None:
+    """SPEM's monitor checks each buffered action on the lazy task (the action instantiated when the stream named
+    it): a hand that puts the object back to its start makes the next action inapplicable; SPEM cancels, replans
+    from the observed state, and reaches the goal, with nothing grounded."""
+    import random
+
+    from teriyaki.execution.simulated import SimulatedWorld
+    from teriyaki.execution.spem import run_episode
+    from teriyaki.pddl.grounding import conjuncts
+    from teriyaki.pddl.lazy import LazyTask
+    from teriyaki.pddl.plan import format_plan
+    from teriyaki.planners import PLANNERS
+    from teriyaki.remote.openai_planner import OpenAIPlanner
+
+    domain = resolve_domain("joint_bar_macro")
+    grounded = Task.from_files(domain, PROBLEMS[33])
+    plan = PLANNERS["bfs"](grounded).plan
+    reset_after = next(k for k in range(1, len(plan)) if not grounded.is_applicable(grounded.init, plan[k]))
+    lazy = LazyTask.from_files(domain, PROBLEMS[33])
+
+    class PutBack(SimulatedWorld):
+        def dispatch(self, action) -> None:
+            super().dispatch(action)
+            self.dispatched = getattr(self, "dispatched", 0) + 1
+            if self.dispatched == reset_after:  # someone puts it back where it started
+                self.state = self.task.init
+                self.disturbances += 1
+
+    goal = frozenset((a.pred, *a.args) for a in conjuncts(lazy.problem.goal))
+    world = PutBack(lazy, goal, random.Random(0))
+    events: list[dict] = []
+    with FakeCompletions(" " + format_plan(plan).rstrip("\n") + "\n END") as url:
+        ep = run_episode(lazy, world, OpenAIPlanner(url, "fake", fallback="bfs"), on_event=events.append)
+    checks = [e for e in events if e["type"] == "check"]
+    assert ep.success and ep.inapplicable_dispatched == 0 and ep.replans >= 1
+    assert any(not e["applicable"] for e in checks) and lazy._grounded is None
+
+
 def test_openai_backend_unreachable_server_still_plans_by_fallback() -> None:
     from teriyaki.remote.openai_planner import OpenAIPlanner
 

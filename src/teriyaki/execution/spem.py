@@ -5,6 +5,10 @@ buffered action the monitor checks (a) whether the goal has changed and (b) whet
 applicable in the latest *observed* state (the shared simulator). If either fails it cancels the
 producer, clears the buffer and replans from the observed state towards the current goal.
 
+The check is the shared simulator's `is_applicable` on the action the planner named, so it costs one precondition
+whatever the task's size; on a `LazyTask` (a remote model's plan, `plan --backend openai`) nothing is grounded unless
+a fallback search needs it.
+
 sense-plan-act: the whole plan is computed before the first action; on any mismatch, stop and replan.
 naive: plan, execute only the first action, restart (the paper notes this can loop).
 
@@ -28,6 +32,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from ..pddl import Task
+from ..pddl.lazy import LazyTask
 from .faults import ActionFailed, ActionTimeout
 from .producer import DONE, Produced, Producer, make_stream
 from .simulated import Executor
@@ -62,7 +67,7 @@ class Episode:
 OnEvent = Callable[[dict], None]  # for watching the monitor (the web page): plan-start, produced, check, ...
 
 
-def run_episode(task: Task, executor: Executor, planner, mode: str = "spem", max_actions: int = 200,
+def run_episode(task: Task | LazyTask, executor: Executor, planner, mode: str = "spem", max_actions: int = 200,
                 max_replans: int = 100, cold: bool = False, planner_timeout: float = 60.0,
                 max_planner_faults: int = 5, max_faults: int = 100, on_event: OnEvent | None = None) -> Episode:
     if mode not in MODES:
@@ -138,7 +143,7 @@ def sense(executor: Executor, ep: Episode) -> int:
     raise SensorUnreliable
 
 
-def _execute_plan(task: Task, executor: Executor, planner, mode: str, ep: Episode, goal, max_actions: int,
+def _execute_plan(task: Task | LazyTask, executor: Executor, planner, mode: str, ep: Episode, goal, max_actions: int,
                   cold: bool, state: int, planner_timeout: float, emit: OnEvent | None = None) -> str:
     """Run one (re)plan until it is used up or invalidated. Returns why it ended."""
     emit = emit or _ignore
