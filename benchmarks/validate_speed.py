@@ -166,7 +166,8 @@ def measure(args: argparse.Namespace) -> None:
                 ours.update(in_process_check(domain, problem, plan))
             row = {"task": name, "plan": kind, "val": val, "ours": ours, "commit": head_commit()}
             _append(CHECKS, row)
-            agree = "agree" if val["valid"] == ours.get("valid") else "DISAGREE"
+            agree = ("VAL cannot read the task" if val["valid"] is None else
+                     "agree" if val["valid"] == ours.get("valid") else "DISAGREE")
             print(f"[{i}/{len(chosen)}] {name} {kind}: ours {ours['s']:.3f} s, VAL {val['s']:.3f} s, {agree}",
                   file=sys.stderr, flush=True)
 

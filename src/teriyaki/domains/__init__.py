@@ -2,17 +2,24 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 from ..pddl import DomainModel, load_domain, load_domain_text
 from ..pddl.syntax import read_text
-from . import blocksworld, joint_bar
+
+
+def _family(name: str) -> ModuleType:
+    """A family's module, imported when one of its domains is asked for (`validate` with a domain file skips both)."""
+    return importlib.import_module(f"{__name__}.{name}")
+
 
 BUILTIN_DOMAINS: dict[str, Callable[[], str]] = {
-    "joint_bar_macro": lambda: joint_bar.domain_pddl(macro=True),
-    "joint_bar_no_macro": lambda: joint_bar.domain_pddl(macro=False),
-    "blocksworld": blocksworld.domain_pddl,
+    "joint_bar_macro": lambda: _family("joint_bar").domain_pddl(macro=True),
+    "joint_bar_no_macro": lambda: _family("joint_bar").domain_pddl(macro=False),
+    "blocksworld": lambda: _family("blocksworld").domain_pddl(),
 }
 
 _loaded: dict[str, DomainModel] = {}

@@ -14,10 +14,10 @@ needs every applicable action use `Task`.
 
 from __future__ import annotations
 
+from collections import defaultdict
 from pathlib import Path
 
 from .actions import ActionGrounder, Condition, GroundAction
-from .axioms import _uses
 from .grounding import Grounder, StaticIndex
 from .lifted import DomainModel, Formula, ProblemModel
 from .syntax import load_domain, load_problem
@@ -31,7 +31,7 @@ class LazyTask(TaskSemantics):
         self._read_task(domain, problem)
         self.atoms: list[tuple[str, ...]] = []
         self.atom_index: dict[tuple[str, ...], int] = {}
-        self.grounder = Grounder(self.static_predicates, StaticIndex(self.static_facts), self.objects_of_type,
+        self.grounder = Grounder(self.static_predicates, _PerPredicateIndex(self.static_facts), self.objects_of_type,
                                  self.atom_id)
         self._instantiate = ActionGrounder(self.grounder, self.atom_id, _cost_function(self)).instantiate  # type: ignore[arg-type]
         self._found: dict[tuple[str, tuple[str, ...]], GroundAction | None] = {}
@@ -39,7 +39,8 @@ class LazyTask(TaskSemantics):
         self.axioms = None
         self._action_preds: frozenset[str] | None = None  # the derived predicates a state carries (None: all)
         if domain.axioms:
-            from .axioms_lifted import LiftedAxioms  # noqa: PLC0415 (only domains with derived predicates need it)
+            from .axioms import _uses  # noqa: PLC0415 (only domains with derived predicates need these)
+            from .axioms_lifted import LiftedAxioms  # noqa: PLC0415
 
             self.axioms = LiftedAxioms(self)
             self.apply = self._apply_and_derive  # type: ignore[method-assign]
@@ -50,9 +51,8 @@ class LazyTask(TaskSemantics):
             needed = self.axioms.needs(read)
             self._action_preds = needed if needed != self.axioms.derived else None
         init = 0
-        for a in sorted(problem.init, key=str):
-            if a.pred not in self.static_predicates:
-                init |= 1 << self.atom_id((a.pred, *a.args))
+        for a in sorted((a for a in problem.init if a.pred not in self.static_predicates), key=str):
+            init |= 1 << self.atom_id((a.pred, *a.args))
         self.init = self.derive(init)
         self.goal = Condition(self.grounder.ground(problem.goal, {}))
 
@@ -122,3 +122,21 @@ class LazyTask(TaskSemantics):
     def from_grounded(self, state: int) -> State:
         """A state of `grounded()` as a state of this task."""
         return self.state_from_facts(self.grounded().facts(state))
+
+
+class _PerPredicateIndex(StaticIndex):
+    """The static facts, each predicate's sorted when a join first asks for it (as `StaticIndex` orders them all at
+    once): a plan's actions join a few predicates of the many a task may list (nomystery p06: 25,000 static facts)."""
+
+    def __init__(self, facts: set[tuple[str, ...]]) -> None:
+        self.facts = facts
+        self._unsorted: dict[str, list[tuple[str, ...]]] = defaultdict(list)
+        for f in facts:
+            self._unsorted[f[0]].append(f[1:])
+        self._by_pred = {}
+        self._cache = {}
+
+    def match(self, pred: str, known: tuple[tuple[int, str], ...]) -> list[tuple[str, ...]]:
+        if pred not in self._by_pred:
+            self._by_pred[pred] = sorted(self._unsorted.get(pred, ()))
+        return super().match(pred, known)

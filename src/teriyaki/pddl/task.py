@@ -180,8 +180,8 @@ class Task(TaskSemantics):
         self.atoms: list[tuple[str, ...]] = list(shared.atoms)
         self.atom_index: dict[tuple[str, ...], int] = dict(shared.atom_index)
         self.grounder = Grounder(self.static_predicates, shared.static_index, self.objects_of_type, self.atom_id)
-        init = sum(1 << self.atom_id((a.pred, *a.args)) for a in sorted(problem.init, key=str)
-                   if a.pred not in self.static_predicates)
+        init = sum(1 << self.atom_id((a.pred, *a.args))  # the same order as sorting every fact, filtered first
+                   for a in sorted((a for a in problem.init if a.pred not in self.static_predicates), key=str))
         self.init = State(self.axioms.derive(init) if self.axioms else init)
         self.goal = Condition(self.grounder.ground(problem.goal, {}))
 
