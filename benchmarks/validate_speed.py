@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "src"))
 
 from ipc2023 import head_commit, load_results  # noqa: E402
-from pddl_suite import run_child, tasks  # noqa: E402
+from pddl_suite import _round_robin, run_child, tasks  # noqa: E402
 
 PLANS = OUT / "plans.jsonl"
 CHECKS = OUT / "checks.jsonl"
@@ -151,6 +151,7 @@ def measure(args: argparse.Namespace) -> None:
     chosen = [t for t in tasks(args.every) if t[0] in plans and t[2] is not None]
     if args.domains:
         chosen = [t for t in chosen if t[0].split("/")[0] in args.domains.split(",")]
+    chosen = _round_robin(chosen)  # one task per domain at a time: a run stopped part-way has sampled every domain
     print(f"{len(chosen)} tasks with a plan row", file=sys.stderr)
     for i, (name, problem, domain) in enumerate(chosen, 1):
         text = plans[name].get("plan")
