@@ -105,7 +105,10 @@ def val_check(domain: Path, problem: Path, plan: Path) -> dict:
 
 def ours_check(domain: Path, problem: Path, plan: Path) -> dict:
     teriyaki = str(Path(sys.executable).parent / "teriyaki")
-    out, wall, mb = timed([teriyaki, "validate", str(domain), str(problem), str(plan), "--json"])
+    # as a user's Python runs it: modules compiled once and read from their .pyc after (a session that sets
+    # PYTHONDONTWRITEBYTECODE compiles all of them at every start, ~55 ms here)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    out, wall, mb = timed([teriyaki, "validate", str(domain), str(problem), str(plan), "--json"], env)
     lines = [line for line in out.strip().splitlines() if line.startswith("{")]
     row: dict = {"s": round(wall, 4), "mb": round(mb, 1)}
     if not lines:
