@@ -212,11 +212,12 @@ class ActionGrounder:
         add: set[int] = set()
         delete: set[int] = set()
         conditional: dict[tuple, list[int]] = {}
+        conditions: dict[int, tuple] = {}  # a `when`'s condition, grounded once for all the atoms it guards
         for e, outer, cache in caches if caches is not None else self._effect_plans(schema):
             key = tuple(b[v] for v in outer)
             ground = cache.get(key)
             if ground is None:
-                ground = cache[key] = self._ground_effect(e, b)
+                ground = cache[key] = self._ground_effect(e, b, conditions)
             for cond, i in ground:
                 if cond == GTRUE:
                     (add if e.is_add else delete).add(i)
@@ -233,9 +234,17 @@ class ActionGrounder:
         params = [p for p, _ in schema.parameters]
         return [(e, [p for p in params if p in _variables(e)], {}) for e in schema.effects]
 
-    def _ground_effect(self, e: Effect, b: dict[str, str]) -> list[tuple[tuple, int]]:
+    def _ground_effect(self, e: Effect, b: dict[str, str], conditions: dict[int, tuple]) -> list[tuple[tuple, int]]:
+        """(ground condition, atom) of each binding of the effect's own variables; `conditions`: the conditions of this
+        binding's effects without variables of their own, by formula (the reader gives every atom of one `when` the
+        same formula object: assembly's `(when (and (not (exists ...)) ...) (and (complete ?w) (available ?w)))`)."""
         out = []
-        for b2 in self.g.bindings(e.variables, e.condition, b) if e.variables else (b,):
+        if not e.variables:
+            cond = conditions.get(id(e.condition))
+            if cond is None:
+                cond = conditions[id(e.condition)] = self.g.ground(e.condition, b)
+            return [(cond, self.atom_id((e.atom.pred, *(b.get(x, x) for x in e.atom.args))))] if cond != GFALSE else []
+        for b2 in self.g.bindings(e.variables, e.condition, b):
             cond = self.g.ground(e.condition, b2)
             if cond != GFALSE:
                 out.append((cond, self.atom_id((e.atom.pred, *(b2.get(x, x) for x in e.atom.args)))))
