@@ -64,11 +64,10 @@ class GroundAction:
 
     def __init__(self, id: int, name: str, args: tuple[str, ...], pre_formula: tuple, add_atoms: tuple[int, ...],
                  del_atoms: tuple[int, ...], cond_effects: list[CondEffect], cost: float = 1) -> None:
-        self.id, self.name, self.args, self.pre_formula, self.cost = id, name, args, pre_formula, cost
+        self.id, self.name, self.args, self.cost = id, name, args, cost
         self.add_atoms, self.del_atoms, self.cond_effects = add_atoms, del_atoms, cond_effects
-        parts = (pre_formula[1] if pre_formula[0] == "and" else (pre_formula,)) if pre_formula != GTRUE else ()
-        self.pre_atoms = tuple(c[1] for c in parts if c[0] == "atom")
-        self.plain = len(self.pre_atoms) == len(parts)  # only positive atoms: the trie alone decides
+        if pre_formula is not None:  # None: a `LiftedPreAction`, grounded when read
+            self._set_precondition(pre_formula)
         # Index conditional effects by one positive atom of their condition, so that `apply` only
         # looks at the few whose trigger is true (joint_bar: 48 effects, 2 triggers true per state).
         self._trigger_mask = 0
@@ -81,6 +80,12 @@ class GroundAction:
                 self._triggered.setdefault(bit, []).append(ce)
             else:
                 self._always.append(ce)
+
+    def _set_precondition(self, pre_formula: tuple) -> None:
+        self.pre_formula = pre_formula
+        parts = (pre_formula[1] if pre_formula[0] == "and" else (pre_formula,)) if pre_formula != GTRUE else ()
+        self.pre_atoms = tuple(c[1] for c in parts if c[0] == "atom")
+        self.plain = len(self.pre_atoms) == len(parts)  # only positive atoms: the trie alone decides
 
     @classmethod
     def strips(cls, id: int, name: str, args: tuple[str, ...], parts: list[tuple], add_atoms: tuple[int, ...],
@@ -128,6 +133,21 @@ class GroundAction:
 
     def __repr__(self) -> str:
         return f"GroundAction{self}"
+
+
+class LiftedPreAction(GroundAction):
+    """A ground action made by a lazy task (`lazy.LazyTask`), its precondition grounded only when something reads it
+    (`pre`, `pre_formula`): the lazy task tests it in the state at hand with `Grounder.holds`, which is ground-and-
+    evaluate in one pass that stops at the first deciding part. Why: miconic-fulladl's `stop` nests five quantifiers
+    over the passengers, and grounding them was most of a plan's check (0.2 s for 127 steps; VAL 0.08 s)."""
+
+    __slots__ = ("schema", "binding", "_grounder")
+
+    def __getattr__(self, name: str) -> object:
+        if name in ("pre_formula", "pre_atoms", "plain"):
+            self._set_precondition(self._grounder.ground(self.schema.precondition, self.binding))
+            return object.__getattribute__(self, name)
+        return super().__getattr__(name)
 
 
 def _mask(ids: tuple[int, ...]) -> int:
@@ -198,14 +218,16 @@ class ActionGrounder:
                 actions.append(action)
 
     def instantiate(self, schema: ActionSchema, b: dict[str, str], id: int,
-                    caches: list[tuple[Effect, list[str], dict]] | None = None) -> GroundAction | None:
+                    caches: list[tuple[Effect, list[str], dict]] | None = None,
+                    lifted_pre: bool = False) -> GroundAction | None:
         """The ground action of `schema` under binding `b` (every parameter bound, types already checked), or None
         where its precondition is false by the static facts alone or its cost is undefined: exactly what grounding
         the whole schema makes of this binding (the lazy task instantiates one action so, `lazy.LazyTask`).
         `caches`: each effect's grounding by the parameters it mentions, shared across bindings (joint_bar MACRO:
-        3 forall groundings per schema instead of 288)."""
+        3 forall groundings per schema instead of 288). `lifted_pre`: a `LiftedPreAction`, its precondition left
+        lifted (so not tested for static falsity here: it is never applicable then)."""
         g = self.g
-        pre = g.ground(schema.precondition, b)
+        pre = None if lifted_pre else g.ground(schema.precondition, b)
         cost = self.cost_of(schema, b)
         if pre == GFALSE or cost is None:
             return None
@@ -226,6 +248,11 @@ class ActionGrounder:
                     slot[0 if e.is_add else 1] |= 1 << i
         effects = [CondEffect(Condition(c), a, d) for c, (a, d) in conditional.items()]
         args = tuple(b[p] for p, _ in schema.parameters)
+        if pre is None:
+            lifted = LiftedPreAction(id, schema.name, args, None, tuple(sorted(add)), tuple(sorted(delete)), effects,
+                                     cost)
+            lifted.schema, lifted.binding, lifted._grounder = schema, b, g
+            return lifted
         return GroundAction(id, schema.name, args, pre, tuple(sorted(add)), tuple(sorted(delete)), effects, cost)
 
     @staticmethod

@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections import defaultdict
 from pathlib import Path
 
-from .actions import ActionGrounder, Condition, GroundAction
+from .actions import ActionGrounder, Condition, GroundAction, LiftedPreAction
 from .grounding import Grounder, StaticIndex
 from .lifted import DomainModel, Formula, ProblemModel
 from .syntax import load_domain, load_problem
@@ -63,9 +63,10 @@ class LazyTask(TaskSemantics):
         return cls(d, load_problem(problem, d))
 
     def find_action(self, name: str, args: tuple[str, ...]) -> GroundAction | None:
-        """The ground action `(name args)`, made now if it was not asked for before; None where the task has none
-        such: an unknown name, a wrong arity, an argument not of its parameter's type, a precondition false by the
-        static facts alone or an undefined cost (as `Task.find_action`, whose grounding leaves those out)."""
+        """The ground action `(name args)`, made now if it was not asked for before, its precondition left lifted
+        (`is_applicable` tests it); None where the task has none such: an unknown name, a wrong arity, an argument
+        not of its parameter's type or an undefined cost (as `Task.find_action`, whose grounding leaves those out;
+        an action whose precondition the static facts make false is there, and never applicable)."""
         key = (name, tuple(args))
         if key in self._found:
             return self._found[key]
@@ -75,9 +76,22 @@ class LazyTask(TaskSemantics):
         if schema is not None and len(args) == len(schema.parameters) and all(
                 a in typed.get(t, ()) for a, (_, t) in zip(args, schema.parameters)):
             binding = {v: a for (v, _), a in zip(schema.parameters, args)}
-            action = self._instantiate(schema, binding, len(self._found))
+            action = self._instantiate(schema, binding, len(self._found), lifted_pre=True)
         self._found[key] = action
         return action
+
+    def is_applicable(self, state: int, action: GroundAction) -> bool:  # type: ignore[override]
+        """Whether `action`'s precondition holds in `state`: a lazy action's tested lifted, in one short-circuit pass
+        (`Grounder.holds`), any other by its ground condition."""
+        if not isinstance(action, LiftedPreAction):
+            return action.pre.holds(state)
+        index = self.atom_index
+
+        def true(atom: tuple[str, ...]) -> bool:
+            i = index.get(atom)
+            return i is not None and bool(state >> i & 1)
+
+        return self.grounder.holds(action.schema.precondition, action.binding, true)
 
     def derive(self, basic: int) -> State:
         """The state with `basic`'s basic atoms and the derived atoms that actions read (all of them where the goal
@@ -118,10 +132,6 @@ class LazyTask(TaskSemantics):
     def to_grounded(self, state: int) -> State:
         """`state` as a state of `grounded()` (the atom tables differ)."""
         return self.grounded().state_from_facts(self.facts(state))
-
-    def from_grounded(self, state: int) -> State:
-        """A state of `grounded()` as a state of this task."""
-        return self.state_from_facts(self.grounded().facts(state))
 
 
 class _PerPredicateIndex(StaticIndex):

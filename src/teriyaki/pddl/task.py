@@ -1,5 +1,8 @@
 """The ground task and THE simulator: `applicable_actions`, `is_applicable`, `apply`, `is_goal`.
 
+`TaskSemantics` holds the simulator and what a task is before grounding; `Task` grounds every action on top of it,
+`lazy.LazyTask` only the actions it is asked about (a plan's check). Both run the same `is_applicable` and `apply`.
+
 A state is a Python int used as a bit set over the task's fluent atoms: compact, hashable, and
 set operations are single machine-level big-int operations. Everything in teriyaki that needs PDDL
 semantics (validator, planners, decoder mask, SPEM) calls these methods; there is no other copy.
