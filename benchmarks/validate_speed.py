@@ -37,7 +37,8 @@ from pddl_suite import _round_robin, run_child, tasks  # noqa: E402
 
 PLANS = OUT / "plans.jsonl"
 CHECKS = OUT / "checks.jsonl"
-CHECK_LIMIT = 600  # seconds for one validation (VAL's slowest here: ~9 s on a MACRO plan)
+CHECK_LIMIT = 120  # seconds for one validation, each tool (VAL takes 9-42 s on an empty plan of psr-large p30-p35)
+MEMORY_GIB = 8  # address space for one validation, each tool (VAL passed 8 GB on psr-large p45)
 
 
 # ---------------------------------------------------------------- lama-first's plans
@@ -74,33 +75,41 @@ def val_binary() -> tuple[Path, dict[str, str]]:
     return bin_dir / "Validate", {**os.environ, "LD_LIBRARY_PATH": str(bin_dir)}
 
 
-def timed(cmd: list[str], env: dict[str, str] | None = None) -> tuple[str, float, float]:
-    """(output, wall seconds, peak MB) of one child process: the peak read from the kernel's rusage of children,
-    which holds the largest child so far, so each call runs under a fresh helper process that reports its own."""
-    helper = ("import resource, subprocess, sys, time, json\nt = time.perf_counter()\n"
-              "p = subprocess.run(sys.argv[1:], capture_output=True, text=True)\n"
-              "w = time.perf_counter() - t\n"
-              "print(p.stdout + p.stderr)\n"
-              "print('TIMED', json.dumps([w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024]))")
-    r = subprocess.run([sys.executable, "-c", helper, *cmd], capture_output=True, text=True, env=env,
-                       timeout=CHECK_LIMIT)
+def timed(cmd: list[str], env: dict[str, str] | None = None) -> tuple[str, float, float, int | None]:
+    """(output, wall seconds, peak MB, exit code or None past CHECK_LIMIT) of one child process under CHECK_LIMIT and
+    MEMORY_GIB: the peak read from the kernel's rusage of children, which holds the largest child so far, so each
+    call runs under a fresh helper process that reports its own."""
+    helper = ("import resource, subprocess, sys, time, json\nlimit, gib = float(sys.argv[1]), float(sys.argv[2])\n"
+              "def cap():\n    resource.setrlimit(resource.RLIMIT_AS, (int(gib * 2 ** 30),) * 2)\n"
+              "t = time.perf_counter()\ntry:\n"
+              "    p = subprocess.run(sys.argv[3:], capture_output=True, text=True, timeout=limit, preexec_fn=cap)\n"
+              "    out, code = p.stdout + p.stderr, p.returncode\n"
+              "except subprocess.TimeoutExpired:\n    out, code = '', None\n"
+              "w = time.perf_counter() - t\nprint(out)\n"
+              "print('TIMED', json.dumps([w, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024, code]))")
+    r = subprocess.run([sys.executable, "-c", helper, str(CHECK_LIMIT), str(MEMORY_GIB), *cmd], capture_output=True,
+                       text=True, env=env, timeout=CHECK_LIMIT + 60)
     out, _, tail = r.stdout.rpartition("TIMED ")
-    wall, mb = json.loads(tail)
-    return out, wall, mb
+    wall, mb, code = json.loads(tail)
+    return out, wall, mb, code
 
 
 def val_check(domain: Path, problem: Path, plan: Path) -> dict:
     binary, env = val_binary()
-    out, wall, mb = timed([str(binary), str(domain), str(problem), str(plan)], env)
+    out, wall, mb, code = timed([str(binary), str(domain), str(problem), str(plan)], env)
     m = re.search(r"Final value: ([\d.]+)", out)
     if "Plan valid" in out:
         verdict = True
     elif any(w in out for w in ("Plan failed", "Goal not satisfied", "Plan invalid", "Bad plan description")):
         verdict = False
     else:
-        verdict = None  # VAL could not read the task itself
-    return {"valid": verdict, "cost": float(m.group(1)) if m and verdict else None, "s": round(wall, 4),
-            "mb": round(mb, 1)}
+        verdict = None  # VAL could not read the task itself, or ran out of time or memory
+    row = {"valid": verdict, "cost": float(m.group(1)) if m and verdict else None, "s": round(wall, 4),
+           "mb": round(mb, 1)}
+    if verdict is None:
+        row["error"] = f"timeout ({CHECK_LIMIT} s)" if code is None else "no verdict" + (
+            f" (exit {code})" if code else "")
+    return row
 
 
 def ours_check(domain: Path, problem: Path, plan: Path) -> dict:
@@ -108,11 +117,11 @@ def ours_check(domain: Path, problem: Path, plan: Path) -> dict:
     # as a user's Python runs it: modules compiled once and read from their .pyc after (a session that sets
     # PYTHONDONTWRITEBYTECODE compiles all of them at every start, ~55 ms here)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    out, wall, mb = timed([teriyaki, "validate", str(domain), str(problem), str(plan), "--json"], env)
+    out, wall, mb, code = timed([teriyaki, "validate", str(domain), str(problem), str(plan), "--json"], env)
     lines = [line for line in out.strip().splitlines() if line.startswith("{")]
     row: dict = {"s": round(wall, 4), "mb": round(mb, 1)}
     if not lines:
-        row["error"] = (out.strip().splitlines() or ["?"])[-1][-200:]
+        row["error"] = f"timeout ({CHECK_LIMIT} s)" if code is None else (out.strip().splitlines() or ["?"])[-1][-200:]
         return row
     info = json.loads(lines[-1])
     row.update(valid=info["valid"], cost=info["cost"] if info["valid"] else None)
@@ -170,7 +179,7 @@ def measure(args: argparse.Namespace) -> None:
                 ours.update(in_process_check(domain, problem, plan))
             row = {"task": name, "plan": kind, "val": val, "ours": ours, "commit": head_commit()}
             _append(CHECKS, row)
-            agree = ("VAL cannot read the task" if val["valid"] is None else
+            agree = (f"VAL: {val['error']}" if val["valid"] is None else
                      "agree" if val["valid"] == ours.get("valid") else "DISAGREE")
             print(f"[{i}/{len(chosen)}] {name} {kind}: ours {ours['s']:.3f} s, VAL {val['s']:.3f} s, {agree}",
                   file=sys.stderr, flush=True)
@@ -208,12 +217,12 @@ def _section(rows: list[dict]) -> str:
     commits = sorted({r.get("commit") or "?" for r in rows})
     tasks_n = len({r["task"] for r in measured})
     lines = [
-        "## Checking a plan: `teriyaki validate` next to VAL (benchmarks/validate_speed.py)",
+        "### `teriyaki validate` next to VAL, every 5th suite task (benchmarks/validate_speed.py)",
         "",
-        f"Every 5th task of the suite, three plans each (lama-first's where it found one within its limit, a damaged "
-        f"copy with its middle action dropped, the empty plan); whole process each, one run, this 2-core CPU; rows "
-        f"at {', '.join(commits)}. {len(measured)} checks on {tasks_n} tasks ({skipped} left out: VAL or ours could "
-        f"not read the task).",
+        f"Three plans per task (lama-first's where it found one within its limit, a damaged copy with its middle "
+        f"action dropped, the empty plan); whole process each, one run, this 2-core CPU, one check at a time; rows "
+        f"at {', '.join(commits)}. {len(measured)} checks on {tasks_n} tasks; {skipped} left out, where VAL gave no "
+        f"verdict (below).",
         "",
         "| measure | figure |",
         "|---|---|",
@@ -233,6 +242,19 @@ def _section(rows: list[dict]) -> str:
         f"| costs unlike VAL's (both valid) | {len(costs)} |",
         "",
     ]
+    no_verdict = [r for r in rows if r["val"]["valid"] is None]
+    if no_verdict:
+        kinds: dict[str, list[dict]] = {}
+        for r in no_verdict:
+            kinds.setdefault(r["val"].get("error", "no verdict"), []).append(r)
+        lines += ["Left out above, VAL without a verdict (ours' whole process on the same checks):", ""]
+        for kind, rs in sorted(kinds.items()):
+            ours_ok = [r for r in rs if "error" not in r["ours"]]
+            domains = sorted({r["task"].split("/")[0] for r in rs})
+            worst = max((r["ours"]["s"] for r in ours_ok), default=0)
+            lines.append(f"* VAL {kind}: {len(rs)} checks ({', '.join(domains)}); ours gave a verdict on "
+                         f"{len(ours_ok)}, the slowest in {worst:.2f} s.")
+        lines.append("")
     slow = sorted(measured, key=lambda r: r["ours"]["s"] - max(2 * r["val"]["s"], 0.3), reverse=True)[:10]
     lines += ["The ten checks furthest from the bound:", "", "| task | plan | ours s | VAL s | ours MB | VAL MB |",
               "|---|---|---|---|---|---|"]
