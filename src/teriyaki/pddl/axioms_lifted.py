@@ -106,6 +106,7 @@ class LiftedAxioms:
         self._facts: dict[str, set[tuple[str, ...]]] = {}
         self._index: dict[tuple[str, tuple[int, ...]], dict[tuple[str, ...], list[tuple[str, ...]]]] = {}
         self._mask, self._scanned = 0, 0  # the derived atoms of the table, up to atom `_scanned`
+        self._state = 0  # the state being derived (`derive` sets it; the joins and `_fire` add to it)
 
     @property
     def derived_mask(self) -> int:

@@ -98,9 +98,6 @@ class LazyTask(TaskSemantics):
         reads no other: `complete` adds the rest)."""
         return State(self.axioms.derive(basic, self._action_preds) if self.axioms is not None else basic)
 
-    def _apply_and_derive(self, state: int, action: GroundAction) -> State:
-        return State(self.axioms.derive(TaskSemantics.apply(state, action), self._action_preds))
-
     def complete(self, state: int) -> State:
         """`state` with every derived atom that holds in it (a lazy state carries only those actions read)."""
         return State(state if self._action_preds is None else self.axioms.derive(state))

@@ -100,6 +100,11 @@ class TaskSemantics:
         """The state with `basic`'s basic atoms and the derived atoms they imply (here: none)."""
         return State(basic)
 
+    def _apply_and_derive(self, state: int, action: GroundAction) -> State:
+        """`apply` where the domain has derived predicates (each task sets it so): the successor, then its derived
+        atoms, as the task's own `derive` computes them."""
+        return self.derive(TaskSemantics.apply(state, action))
+
     def is_goal(self, state: int) -> bool:
         """Whether the goal holds in `state`."""
         return self.goal.holds(state)
@@ -198,9 +203,6 @@ class Task(TaskSemantics):
     def applicable_actions(self, state: int) -> list[GroundAction]:
         """The ground actions whose preconditions hold in `state` (the one simulator every user shares)."""
         return self._generator.applicable(state)
-
-    def _apply_and_derive(self, state: int, action: GroundAction) -> State:
-        return State(self.axioms.derive(TaskSemantics.apply(state, action)))
 
     def basic_successor(self, state: int, action: GroundAction) -> int:
         """The successor's basic atoms only (derived ones cleared, not recomputed; `derive` completes it): a search
