@@ -87,7 +87,8 @@ def test_spem_on_the_model_folder_never_executes_an_inapplicable_action(pipeline
             "--quiet")
     assert r.returncode == 0, r.stderr[-2000:]
     s = json.loads(r.stdout.strip().splitlines()[-1])
-    assert s["episodes"] == 40 and s["inapplicable_dispatched"] == 0 and s["success_pct"] == 100.0
+    # tasks up to 3x the example, a 4-epoch model, 30 % disturbances: most episodes end at the goal, none unsafely
+    assert s["episodes"] == 40 and s["inapplicable_dispatched"] == 0 and s["success_pct"] >= 85.0
     assert s["disturbances"] > 0 and s["replans_mean"] > 0  # the world was disturbed and SPEM replanned
 
 
@@ -111,19 +112,15 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
-def test_an_example_with_one_object_of_a_goal_kind_also_trains_at_twice_its_size(tmp_path: Path) -> None:
-    """Zenotravel's p01 has one plane, and a model trained on its tasks never chose between two (docs/byo_domain.md):
-    where an example's goal is about a kind it has one object of, the default scales are 1 and 2; given scales stand."""
+def test_the_default_scales_reach_three_times_the_examples_size(tmp_path: Path) -> None:
+    """Issue 43: generated tasks must reach beyond the example's size (1, 2 and 3 times the kinds its goal is about);
+    given scales stand, and a generator command makes its own sizes."""
     from teriyaki.byo.pipeline import PipelineConfig
-    from teriyaki.domains.walks import single_goal_kinds
 
-    domain, two, one = tmp_path / "hauling.pddl", tmp_path / "two.pddl", tmp_path / "one.pddl"
+    domain, example = tmp_path / "hauling.pddl", tmp_path / "one.pddl"
     domain.write_text(HAULING)
-    two.write_text(HAULING_EXAMPLE)
-    one.write_text(HAULING_EXAMPLE.replace(" p1 p2 - parcel", " p1 - parcel").replace(" (at p2 d2)", "")
-                   .replace(" (at p2 d1)", ""))
-    assert single_goal_kinds(domain, two) == [] and single_goal_kinds(domain, one) == ["parcel"]
-    assert PipelineConfig(domain, [two], tmp_path / "out").resolved_scales() == [1.0]
-    assert PipelineConfig(domain, [one], tmp_path / "out").resolved_scales() == [1.0, 2.0]
-    assert PipelineConfig(domain, [one], tmp_path / "out", scales=[1.0]).resolved_scales() == [1.0]
-    assert PipelineConfig(domain, [one], tmp_path / "out").generation_key()["scales"] == [1.0, 2.0]
+    example.write_text(HAULING_EXAMPLE)
+    assert PipelineConfig(domain, [example], tmp_path / "out").resolved_scales() == [1.0, 2.0, 3.0]
+    assert PipelineConfig(domain, [example], tmp_path / "out", scales=[1.0]).resolved_scales() == [1.0]
+    assert PipelineConfig(domain, [example], tmp_path / "out", generator_cmd="x").resolved_scales() == [1.0]
+    assert PipelineConfig(domain, [example], tmp_path / "out").generation_key()["scales"] == [1.0, 2.0, 3.0]

@@ -24,18 +24,20 @@ import random
 import shutil
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from tqdm import tqdm
 
 from ..atomic import atomic_write_json, atomic_write_text
 from ..domains.command import CommandGenerator
-from ..domains.walks import WalkGenerator, WalkSettings, single_goal_kinds
+from ..domains.walks import WalkSettings, generate_growing
 from ..ipc.config import LearnConfig
-from ..pddl import TeriyakiError, load_domain, load_problem
+from ..pddl import Task, TeriyakiError, load_domain, load_problem
+from .difficulty import calibrate, distribution, object_count, teacher_cost
 
 MODEL, DK = "model", "learn.dk"
+DEFAULT_SCALES = (1.0, 2.0, 3.0)
 
 
 @dataclass
@@ -56,6 +58,7 @@ class PipelineConfig:
     objects: list[tuple[str, int]] = field(default_factory=list)  # (type, count) for every scale
     generator_cmd: str | None = None  # instead of walks: a command printing one problem ({seed}, {size})
     sizes: list[str] = field(default_factory=lambda: ["1"])
+    calibrate: bool = True  # goal walks lengthened until generated tasks cost the example's (off: --goal-steps given)
     time_budget: float = 900.0  # seconds for generation, teachers and training together (the issue's 15 minutes)
     teacher_time: float = 10.0  # seconds per training task and teacher
     optimal_time: float = 2.0  # seconds for an optimal teacher plan (bfs) first: generated tasks are small
@@ -68,19 +71,17 @@ class PipelineConfig:
 
     def generation_key(self) -> dict:
         keys = ("domain", "examples", "tasks", "held_out", "seed", "init_steps", "goal_steps", "goal_size",
-                "objects", "generator_cmd", "sizes")
+                "objects", "generator_cmd", "sizes", "calibrate")
         return {k: _plain(getattr(self, k)) for k in keys} | {"scales": self.resolved_scales()}
 
     def resolved_scales(self) -> list[float]:
-        """The scales given, else the example's size alone, and twice it where an example has a single object of a
-        kind its goal is about. Measured with the policy alone on the suite's tasks (docs/byo_domain.md): zenotravel,
-        whose p01 has one plane, 8 -> 17 of 20 with 1,2; where every such kind has two objects or more, 1,2 helped
-        depot (4 -> 8 of 22) but cost driverlog (13 -> 11 of 20) and logistics00 (15 -> 7 of 28)."""
+        """The scales given, else 1, 2 and 3 times the example's goal kinds (issue 43: the generated distribution must
+        reach beyond the example's size, to the larger tasks a user asks next; measured before with 1,2 on the suite
+        (docs/byo_domain.md): zenotravel 8 -> 17 of 20 and depot 4 -> 8 of 22 with the policy alone, driverlog
+        13 -> 11 of 20 and logistics00 15 -> 7 of 28). A generator command makes its own sizes."""
         if self.scales:
             return list(self.scales)
-        if not self.generator_cmd and any(single_goal_kinds(self.domain, e) for e in self.examples):
-            return [1.0, 2.0]
-        return [1.0]
+        return [1.0] if self.generator_cmd else list(DEFAULT_SCALES)
 
 
 def run_pipeline(cfg: PipelineConfig, command: list[str] | None = None, progress: bool = True) -> dict:
@@ -99,6 +100,7 @@ def run_pipeline(cfg: PipelineConfig, command: list[str] | None = None, progress
     learned = _learn(cfg, train, cfg.time_budget - gen_seconds, progress)
     rows = _evaluate(cfg, test, progress)
     summary = {**_summarise(rows), "generated": len(train) + len(test), "train_tasks": len(train),
+               "distribution": _distribution(cfg, learned, rows),
                "generate_seconds": round(gen_seconds, 1), "learn": learned,
                "learning_seconds": round(gen_seconds + learned.get("seconds", 0.0), 1),
                "model": str(out / MODEL), "commands": _commands(cfg)}
@@ -115,28 +117,51 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
         return [cfg.out / p for p in m["train"]], [cfg.out / p for p in m["test"]]
     n = cfg.tasks + cfg.held_out
     texts: list[str] = []
+    notes: list[str] = []
+
+    def say(line: str) -> None:
+        notes.append(line)
+        print(f"teriyaki: {line}", file=sys.stderr)
+
+    calibration = []
     if cfg.generator_cmd:
         texts = CommandGenerator(cfg.domain, cfg.generator_cmd, cfg.sizes).generate(n, cfg.seed)
     else:  # every (example, scale) its share; each one's tasks are distinct, and across them the objects differ
+        walks = {}
+        for example in cfg.examples:
+            settings = WalkSettings(cfg.init_steps, cfg.goal_steps, cfg.goal_size, 1.0, tuple(cfg.objects))
+            if cfg.calibrate:
+                settings, record = calibrate(cfg.domain, example, settings, cfg.seed, cfg.optimal_time + 2.0)
+                calibration.append(record)
+                if settings.goal_steps != cfg.goal_steps:
+                    say(f"{example}: goal walks of {settings.goal_steps[0]}-{settings.goal_steps[1]} steps, so that "
+                        f"generated tasks cost at least its {record['example_cost']:g}")
+            walks[example] = settings
         sources = [(e, f) for e in cfg.examples for f in cfg.resolved_scales()]
         share = [n // len(sources) + (i < n % len(sources)) for i in range(len(sources))]
         for (example, scale), k in zip(sources, share):
-            settings = WalkSettings(cfg.init_steps, cfg.goal_steps, cfg.goal_size, scale, tuple(cfg.objects))
-            texts += WalkGenerator(cfg.domain, example, settings).generate(k, cfg.seed)
+            texts += generate_growing(cfg.domain, example, replace(walks[example], scale=scale), k, cfg.seed, say)
         texts = list(dict.fromkeys(texts))  # two examples alike may give one task twice
         random.Random(cfg.seed).shuffle(texts)  # sizes mixed in both splits
+    if not texts:
+        raise TeriyakiError(f"{cfg.examples[0]}: no task could be generated")
     for split in ("train", "test"):  # tasks of other settings go (simulate --problems reads the whole folder)
         shutil.rmtree(cfg.out / "tasks" / split, ignore_errors=True)
     width = len(str(n))
-    every = max(1, len(texts) // cfg.held_out) if cfg.held_out else 0  # held-out tasks spread over the walks
-    held = set(range(every - 1, len(texts), every)[:cfg.held_out]) if every else set()
+    # held-out tasks spread over the walks, in the share asked for where fewer tasks exist than were asked for
+    n_held = min(cfg.held_out, round(len(texts) * cfg.held_out / n)) if len(texts) > 1 else 0
+    every = max(1, len(texts) // n_held) if n_held else 0
+    held = set(range(every - 1, len(texts), every)[:n_held]) if every else set()
     train, test = [], []
     for i, text in enumerate(tqdm(texts, desc="generate", disable=not progress, file=sys.stderr)):
         split = test if i in held else train
         rel = Path("tasks") / ("test" if i in held else "train") / f"task_{i + 1:0{width}d}.pddl"
         atomic_write_text(cfg.out / rel, text)
         split.append(str(rel))
-    atomic_write_json(manifest, {"settings": key, "train": train, "test": test})
+    domain = load_domain(cfg.domain)
+    objects = {rel: len(load_problem(cfg.out / rel, domain).objects) for rel in train + test}
+    atomic_write_json(manifest, {"settings": key, "train": train, "test": test, "objects": objects,
+                                 "calibration": calibration, "notes": notes})
     return [cfg.out / p for p in train], [cfg.out / p for p in test]
 
 
@@ -193,6 +218,24 @@ def _evaluate(cfg: PipelineConfig, test: list[Path], progress: bool) -> list[dic
         with rows_file.open("a") as f:
             f.write(json.dumps(row) + "\n")
     return list(rows.values())
+
+
+def _distribution(cfg: PipelineConfig, learned: dict, rows: list[dict]) -> dict:
+    """The generated tasks' teacher costs and object counts next to the examples': does the training distribution
+    cover what the user will ask?"""
+    m = json.loads((cfg.out / "tasks" / "manifest.json").read_text())
+    examples = {}
+    domain = load_domain(cfg.domain)
+    for record in m.get("calibration") or []:
+        examples[record["example"]] = {"cost": record["example_cost"], "objects": record["example_objects"]}
+    for e in cfg.examples:
+        if str(e) not in examples:
+            task = Task(domain, load_problem(e, domain))
+            examples[str(e)] = {"cost": teacher_cost(task, cfg.teacher_time), "objects": object_count(task)}
+    held = [r["cost"] for r in rows if r["kind"] == "held-out" and r["solved"]]
+    return {"examples": examples, "train_teacher_cost": distribution(learned.get("teacher_costs") or []),
+            "held_out_cost": distribution(held), "objects": distribution(list(m.get("objects", {}).values())),
+            "notes": m.get("notes", []), "calibration": m.get("calibration", [])}
 
 
 def _summarise(rows: list[dict]) -> dict:

@@ -75,10 +75,18 @@ def run_pipeline_command(args: argparse.Namespace) -> int:
             raise TeriyakiError(f"--scale {args.scale!r}: scales must be positive")
     if args.objects:
         kw["objects"] = list(parse_objects(args.objects))
+    if args.goal_steps:
+        kw["calibrate"] = False  # the user's walk lengths, as given
     cfg = PipelineConfig(domain=Path(args.domain), examples=[Path(e) for e in args.examples], out=Path(args.out),
                          **kw)
     summary = run_pipeline(cfg, ["teriyaki", *sys.argv[1:]], progress=not args.quiet)
     print(json.dumps(summary))
+    d = summary["distribution"]
+    cost, objects = d["train_teacher_cost"] or {}, d["objects"] or {}
+    for example, e in d["examples"].items():
+        print(f"{example}: teacher cost {e['cost']}, {e['objects']} objects; generated tasks: teacher cost median "
+              f"{cost.get('median')} (q1 {cost.get('q1')}, max {cost.get('max')}), objects {objects.get('min')}-"
+              f"{objects.get('max')} (median {objects.get('median')})", file=sys.stderr)
     print(f"model folder: {summary['model']}; plan with: {summary['commands']['plan']}", file=sys.stderr)
     return 0
 

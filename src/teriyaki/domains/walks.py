@@ -20,15 +20,15 @@ Tasks are distinct (a canonical hash of their initial state and goal), determini
 
 from __future__ import annotations
 
-import functools
 import hashlib
 import random
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
 from ..pddl.grounding import conjuncts
-from ..pddl.lifted import Atom, ProblemModel
+from ..pddl.lifted import Atom, Not, ProblemModel
 from .family import distinct_texts
 
 MAX_TRIES_PER_TASK = 50  # walks per wanted task before giving up (duplicates, goals already true)
@@ -88,35 +88,25 @@ def _goal_kinds(task: Task) -> dict[str, list[str]]:
     """The kinds a task grows in: the narrowest kinds (those holding no other kind) of the objects its goal is
     about, the first arguments of its goal atoms (gripper: balls, not rooms or grippers; logistics: packages;
     blocksworld: blocks). Measured: scaling every kind of gripper (4 rooms, 4 grippers) taught a worse policy."""
-    about = {c.args[0] for c in conjuncts(task.problem.goal) if isinstance(c, Atom) and c.args}
+    about = {atom[1] for atom, _ in _goal_literals(task) if len(atom) > 1}
     kinds = _kinds(task)
     leaves = {k: v for k, v in kinds.items() if not any(set(w) < set(v) for w in kinds.values())}
     return {k: v for k, v in leaves.items() if about & set(v)}
 
 
-def single_goal_kinds(domain_file: str | Path, example_file: str | Path) -> list[str]:
-    """The kinds the example's goal is about (`_goal_kinds`) of which it has a single object (zenotravel's p01: one
-    plane): its tasks never show the policy a choice between two of them."""
-    return list(_single_goal_kinds(str(domain_file), str(example_file)))
-
-
-@functools.lru_cache(maxsize=16)  # the pipeline asks once per settings key it writes; each asking grounds the example
-def _single_goal_kinds(domain_file: str, example_file: str) -> tuple[str, ...]:
-    domain = load_domain(domain_file)
-    kinds = _goal_kinds(Task(domain, load_problem(example_file, domain)))
-    return tuple(sorted(k for k, v in kinds.items() if len(v) == 1))
-
-
-def _goal_shapes(task: Task) -> dict[str, set[str]]:
+def _goal_shapes(task: Task, positive: bool = True) -> dict[str, set[str]]:
     """Goal predicate -> the objects of the narrowest kinds its first argument (what the goal is about) has in the
-    example's goal: logistics asks where packages are, so `at` over a truck is no goal atom for its tasks."""
+    example's goal literals of that polarity: logistics asks where packages are, so `at` over a truck is no goal
+    atom for its tasks."""
     kinds = [set(v) for v in _kinds(task).values()]
     shapes: dict[str, set[str]] = {}
-    for atom in conjuncts(task.problem.goal):
-        if isinstance(atom, Atom):
-            mine = [k for k in kinds if atom.args and atom.args[0] in k]
-            narrowest = [k for k in mine if not any(w < k for w in mine)]
-            shapes.setdefault(atom.pred, set()).update(set(atom.args[:1]), *narrowest)  # a constant: itself
+    for atom, polarity in _goal_literals(task):
+        if polarity != positive:
+            continue
+        args = atom[1:]
+        mine = [k for k in kinds if args and args[0] in k]
+        narrowest = [k for k in mine if not any(w < k for w in mine)]
+        shapes.setdefault(atom[0], set()).update(set(args[:1]), *narrowest)  # a constant: itself
     return shapes
 
 
@@ -192,7 +182,17 @@ def parse_range(text: str, what: str) -> tuple[int, int]:
 
 
 class WalkGenerator:
-    """`generate(n, seed)` -> n distinct problem texts from random walks over `example`'s task."""
+    """`generate(n, seed)` -> n distinct problem texts from random walks over `example`'s task.
+
+    A goal is a set of literals of the example goal's shape: positive atoms true after the walk, and, where the example
+    asks for atoms to be false (`(not (on light1))`), negated atoms false after it, negative ones in the example's
+    share. Literals the walk changed (not so at the new initial state) come first; at least as many as in the example
+    must have changed, else the goal walk goes on (up to `EXTEND` times its drawn length) and, failing that, the pair
+    that changed most of `ATTEMPTS` is kept: where the example's goal is mostly true at its start, a short walk changes
+    one atom and the task is a few steps from its goal where the user's is many."""
+
+    EXTEND = 4
+    ATTEMPTS = 4  # walk pairs per task at most, where fewer goal literals than the example's changed
 
     def __init__(self, domain_file: str | Path, example_file: str | Path,
                  settings: WalkSettings = WalkSettings()) -> None:
@@ -206,20 +206,28 @@ class WalkGenerator:
         self.task = task
         self.example = str(example_file)
         self.settings = settings
-        goal_atoms = [c for c in conjuncts(task.problem.goal) if isinstance(c, Atom)]
-        self.goal_predicates = sorted({a.pred for a in goal_atoms})
-        if not self.goal_predicates:
-            raise TeriyakiError(f"{example_file}: the goal has no positive atom to draw new goals from")
-        self.goal_size = settings.goal_size or max(1, round(settings.scale * len(goal_atoms)))
+        literals = _goal_literals(task)
+        if not literals:
+            raise TeriyakiError(f"{example_file}: the goal has no literal (an atom or a negated atom) to draw new "
+                                "goals from")
         if settings.goal_size is not None and settings.goal_size < 1:
             raise TeriyakiError(f"--goal-size {settings.goal_size}: expected at least 1")
+        self.goal_size = settings.goal_size or max(1, round(settings.scale * len(literals)))
+        negative = sum(1 for _, positive in literals if not positive)
+        self.negative_share = negative / len(literals)
+        index = {a: i for i, a in enumerate(task.atoms)}
+        fresh = sum(1 for atom, positive in literals if (task.init >> index[atom] & 1 if atom in index else 0)
+                    != positive)
+        # the example's share of goal literals not yet true at its start, at least one
+        self.fresh_target = max(1, round(self.goal_size * fresh / len(literals)))
         if not task.applicable_actions(task.init):
             raise TeriyakiError(f"{example_file}: no action is applicable in the initial state, so a random walk "
                                 "cannot move: give an example task whose initial state is not stuck")
         self.fluent = [i for i, a in enumerate(task.atoms) if a[0] not in task.derived_predicates]
-        shapes = _goal_shapes(task)
-        self.goal_candidates = [i for i, a in enumerate(task.atoms) if a[0] in self.goal_predicates
-                                  and _fits(a, shapes)]
+        shapes = {True: _goal_shapes(task, True), False: _goal_shapes(task, False)}
+        self.candidates = {polarity: [i for i, a in enumerate(task.atoms) if a[0] in shapes[polarity]
+                                      and _fits(a, shapes[polarity])] for polarity in (True, False)}
+        self.goal_predicates = sorted({a[0] for a, _ in literals})
         self._head = _problem_head(task)
 
     def generate(self, n: int, seed: int) -> list[str]:
@@ -229,24 +237,104 @@ class WalkGenerator:
                                   f"{found} of {n}: the reachable states are too few (or the walks too short) for "
                                   "that many distinct tasks; ask for fewer or widen --goal-steps"))
 
+    def generate_some(self, n: int, seed: int) -> list[str]:
+        """Up to `n` distinct texts: those found before `MAX_TRIES_PER_TASK` walks in a row gave nothing new (a small
+        example's reachable states hold few distinct tasks)."""
+        out: dict[str, str] = {}  # key -> text (a task drawn twice is named by its count: texts differ, keys not)
+
+        def draw(k: int, found: int) -> tuple[str, str] | None:
+            made = self._one(random.Random(f"{seed}:{k}"), found + 1)
+            if made is not None:
+                out.setdefault(*made)
+            return made
+
+        try:
+            distinct_texts(n, draw, MAX_TRIES_PER_TASK, str)
+        except TeriyakiError:
+            pass
+        return list(out.values())
+
     def _one(self, rng: random.Random, number: int) -> tuple[str, str] | None:
         """(canonical key, problem text) of one walk pair, or None where the goal would already hold."""
-        s = self.settings
-        start = _walk(self.task, self.task.init, rng.randint(*s.init_steps), rng)
-        end = _walk(self.task, start, rng.randint(*s.goal_steps), rng)
-        fresh = [i for i in self.goal_candidates if end >> i & 1 and not start >> i & 1]
+        s, task = self.settings, self.task
+        best = None
+        for _ in range(self.ATTEMPTS):  # the walk pair that changed most goal literals, up to the example's count
+            start = _walk(task, task.init, rng.randint(*s.init_steps), rng)
+            steps = rng.randint(*s.goal_steps)
+            end, walked = _walk(task, start, steps, rng), steps
+            while len(self._fresh(start, end)) < self.fresh_target and walked < self.EXTEND * max(steps, 1):
+                end = _walk(task, end, max(1, steps // 2), rng)
+                walked += max(1, steps // 2)
+            if best is None or len(self._fresh(start, end)) > len(self._fresh(*best)):
+                best = start, end
+            if len(self._fresh(*best)) >= self.fresh_target:
+                break
+        start, end = best
+        fresh = self._fresh(start, end)
         if not fresh:
             return None
-        kept = [i for i in self.goal_candidates if end >> i & 1 and start >> i & 1]
-        rng.shuffle(fresh)
-        rng.shuffle(kept)
-        goal = sorted((fresh + kept)[:self.goal_size])
+        kept = [(i, True) for i in self.candidates[True] if end >> i & 1 and start >> i & 1]
+        kept += [(i, False) for i in self.candidates[False] if not end >> i & 1 and not start >> i & 1]
+        chosen = self._pick(fresh, rng, self.goal_size)  # changed literals first: the walk's work is the task
+        goal = sorted(chosen + self._pick(kept, rng, self.goal_size - len(chosen)))
         init = [i for i in self.fluent if start >> i & 1]
         key = hashlib.sha256(repr((init, goal)).encode()).hexdigest()
-        atoms = self.task.atoms
+        atoms = task.atoms
         text = self._head.format(name=f"walk-{number}-{key[:8]}") + _init_and_goal(
-            self.task, [atoms[i] for i in init], [atoms[i] for i in goal])
+            task, [atoms[i] for i in init], [(atoms[i], positive) for i, positive in goal])
         return key, text
+
+    def _fresh(self, start: int, end: int) -> list[tuple[int, bool]]:
+        """Goal literals true at `end` and not at `start`."""
+        out = [(i, True) for i in self.candidates[True] if end >> i & 1 and not start >> i & 1]
+        return out + [(i, False) for i in self.candidates[False] if start >> i & 1 and not end >> i & 1]
+
+    def _pick(self, literals: list[tuple[int, bool]], rng: random.Random, k: int) -> list[tuple[int, bool]]:
+        """Up to `k` of `literals` at random, negative ones in the example's share where both kinds are there."""
+        pos = [x for x in literals if x[1]]
+        neg = [x for x in literals if not x[1]]
+        rng.shuffle(pos)
+        rng.shuffle(neg)
+        want_neg = round(k * self.negative_share) if pos and neg else k
+        picked = neg[:want_neg] + pos[:k]
+        return (picked + neg[want_neg:])[:k]
+
+
+GROWTH_ROUNDS = 3  # times a too small example's goal kinds are doubled before taking the tasks that exist
+
+
+def generate_growing(domain_file: str | Path, example_file: str | Path, settings: WalkSettings, n: int, seed: int,
+                     say: Callable[[str], None] = print) -> list[str]:
+    """`n` distinct tasks from `example_file` (fewer only where growing did not make them): where its reachable
+    states hold fewer, the kinds its goal is about are doubled (`resized`: three discs, one fridge) up to
+    `GROWTH_ROUNDS` times, each time said in one line, and the tasks of every size are kept."""
+    texts: list[str] = []
+    scale = settings.scale
+    for growth in range(GROWTH_ROUNDS + 1):
+        made = WalkGenerator(domain_file, example_file, replace(settings, scale=scale)).generate_some(
+            n - len(texts), seed)
+        texts += [t for t in made if t not in texts]
+        if len(texts) >= n:
+            break
+        if growth == GROWTH_ROUNDS:
+            say(f"{example_file}: {len(texts)} distinct tasks of {n} asked for, up to {scale:g}x its objects; "
+                "going on with those")
+            break
+        say(f"{example_file}: {len(texts)} distinct tasks of {n} at {scale:g}x its objects; adding objects "
+            f"({2 * scale:g}x the kinds its goal is about) for the rest")
+        scale *= 2
+    return texts
+
+
+def _goal_literals(task: Task) -> list[tuple[tuple[str, ...], bool]]:
+    """The example goal's top-level literals as (atom, positive)."""
+    out = []
+    for c in conjuncts(task.problem.goal):
+        if isinstance(c, Not) and isinstance(c.arg, Atom):
+            out.append(((c.arg.pred, *c.arg.args), False))
+        elif isinstance(c, Atom):
+            out.append(((c.pred, *c.args), True))
+    return out
 
 
 def _walk(task: Task, state: int, steps: int, rng: random.Random) -> int:
@@ -276,11 +364,11 @@ def _problem_head(task: Task) -> str:
     return "(define (problem {name})\n" + f"  (:domain {task.domain.name})\n  (:objects\n{objects})\n"
 
 
-def _init_and_goal(task: Task, fluents: list[tuple[str, ...]], goal: list[tuple[str, ...]]) -> str:
+def _init_and_goal(task: Task, fluents: list[tuple[str, ...]], goal: list[tuple[tuple[str, ...], bool]]) -> str:
     """`:init` (the example's static facts and function values, the walk's fluent facts), `:goal`, `:metric`."""
     lines = [_fact(f) for f in sorted(task.static_facts)] + [_fact(f) for f in fluents]
     lines += [f"(= {_fact(f)} {v:g})" for f, v in task.problem.functions.items()]
     init = "\n".join("    " + x for x in lines)
-    goals = "\n".join("      " + _fact(g) for g in goal)
+    goals = "\n".join("      " + (_fact(g) if positive else f"(not {_fact(g)})") for g, positive in goal)
     metric = "  (:metric minimize (total-cost))\n" if task.metric else ""
     return f"  (:init\n{init})\n  (:goal (and\n{goals}))\n{metric})\n"
