@@ -145,6 +145,7 @@ def test_each_later_plan_file_is_valid_and_shorter_and_the_first_comes_as_found(
 
         class Detour(list):
             summary = stream.summary
+            cancel = stream.cancel
         return Detour([t.action_index[(away.name, away.args)], t.action_index[(back.name, back.args)], *stream])
 
     monkeypatch.setattr(plan_task_module.RelationalPlanner, "plan", with_detour)
@@ -227,3 +228,67 @@ def test_satisficing_labels_go_where_most_are_optimal(optimal: int, kept: int) -
     assert len(got_pairs) == len(got_labels) == kept
     assert all(sources[int(p[4:])] == "bfs" for p in got_pairs) or kept == 10
     assert [int(p[4:]) for p in got_pairs] == [int(x[6:]) for x in got_labels]
+
+
+def test_a_useless_policy_is_stopped_the_moment_the_raced_ff_has_a_plan(
+        ferry_dk: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Issue 43: learning must never make the planner slower than the search it stands on. A policy that only sails
+    back and forth (slowly) is cancelled as soon as ff, raced beside it from the initial state, has its plan; that plan
+    is written and nothing else runs in between (the order of events, not a time, is asserted)."""
+    from teriyaki.planners import race as race_module
+
+    events: list[str] = []
+    read = race_module.BackgroundSearch._read
+
+    def logged_read(self, receive):  # noqa: ANN001, ANN202
+        read(self, receive)
+        events.append("ff answered")
+
+    def useless(self, graphs, state, visited):  # noqa: ANN001, ANN202
+        time.sleep(0.05)
+        return next(a for a in graphs.task.applicable_actions(state) if a.name == "sail")
+
+    found = plan_task_module.RelationalPlanner.plan
+
+    def logged_plan(self, task):  # noqa: ANN001, ANN202
+        stream = found(self, task)
+        cancel = stream.cancel
+
+        def logged_cancel() -> None:
+            events.append("policy cancelled")
+            cancel()
+        stream.cancel = logged_cancel
+        return stream
+
+    from_start = plan_task_module._from_start
+    monkeypatch.setattr(plan_task_module, "_from_start", lambda *a: (events.append("restart"), from_start(*a))[1])
+    monkeypatch.setattr(race_module.BackgroundSearch, "_read", logged_read)
+    monkeypatch.setattr(plan_task_module.RelationalPlanner, "choose", useless)
+    monkeypatch.setattr(plan_task_module.RelationalPlanner, "plan", logged_plan)
+    task_file = FERRY / "testing" / "easy" / "p01.pddl"
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "plan", time_limit=120, improve_time=0)
+    events.append("plan written")
+    assert r.solved and r.winner == "race" and not r.greedy
+    assert events[:3] == ["policy cancelled", "ff answered", "plan written"] or \
+        events[:3] == ["ff answered", "policy cancelled", "plan written"]  # the callback runs in ff's reader
+    assert "restart" not in events  # no search of our own after ff's plan came
+    domain = load_domain(FERRY / "domain.pddl")
+    assert validate(Task(domain, load_problem(task_file, domain)), read_plan(r.plan_file)).valid
+
+
+def test_the_raced_search_plans_as_the_same_search_here_and_stops_on_demand() -> None:
+    if not FERRY.is_dir():
+        pytest.skip(f"IPC 2023 data not found at {IPC}")
+    from teriyaki.planners import PLANNERS
+    from teriyaki.planners.race import BackgroundSearch
+
+    domain = load_domain(FERRY / "domain.pddl")
+    task = Task(domain, load_problem(FERRY / "testing" / "easy" / "p02.pddl", domain))
+    with BackgroundSearch(task, "ff", time_limit=60) as rival:
+        assert rival.wait(60) and rival.error is None
+        assert rival.plan() == PLANNERS["ff"](task, time_limit=60).plan  # the same call, the same plan
+    big = Task(domain, load_problem(FERRY / "testing" / "medium" / "p01.pddl", domain))
+    rival = BackgroundSearch(big, "bfs", time_limit=600)
+    assert not rival.wait(0.2)
+    rival.stop()
+    assert rival.wait(10) and rival.plan() is None and "without an answer" in rival.error

@@ -26,6 +26,7 @@ from .options import (
     given,
     label_pairs,
     model_planner,
+    time_left,
 )
 
 
@@ -50,7 +51,41 @@ def add_plan(sub: argparse._SubParsersAction) -> None:
     h.add_argument("--presence-penalty", type=float, help="default 0, as the paper")
     h.add_argument("--frequency-penalty", type=float, help="default 0, as the paper")
     h.add_argument("--stop", help="stop sequence (default END, as the paper)")
-    pl.set_defaults(func=run_plan)
+    pl.add_argument("--time-limit", type=float, metavar="S",
+                    help="seconds for the whole command, start-up included, kept by a watchdog as plan-task keeps "
+                    "it (exit 1 with what was printed where no plan reached the goal). With a relational model (a "
+                    "pipeline's or learn's): plan-task's planner -- the policy, its search and the ff fallback, ff "
+                    "also raced from the initial state on the other core, so never later than ff alone -- and the "
+                    "plan is printed once it is found and validated, not streamed. Other models stream within it")
+    pl.set_defaults(func=run_plan, wall_limit=lambda a: a.time_limit, on_limit=_plan_on_limit)
+
+
+def _plan_on_limit(args: argparse.Namespace, seconds: float) -> int:
+    print(f"teriyaki: plan does not reach the goal (time limit of {args.time_limit:g} s reached at {seconds:.2f} s)",
+          file=sys.stderr)
+    return 1
+
+
+def _plan_raced(args: argparse.Namespace, domain, left: float) -> int:
+    """`plan --model RELATIONAL --time-limit S`: plan-task's planner (policy, search, fallback, ff raced beside
+    them) into a temporary folder, then the first valid plan printed (the improvement phase is plan-task's own)."""
+    import tempfile
+
+    from ..ipc.plan_task import plan_task
+
+    with tempfile.TemporaryDirectory(prefix="teriyaki-plan-") as tmp:
+        r = plan_task(args.model, domain, args.problem, Path(tmp) / "plan", time_limit=left, improve_time=0,
+                      fallback=None if args.no_fallback else "ff")
+        if r.solved:
+            sys.stdout.write((Path(tmp) / "plan.1").read_text())
+    if args.json:
+        print(json.dumps({"reached_goal": r.solved, "valid": r.solved, "steps": r.first_steps,
+                          "first_plan_s": r.first_plan_s, "seconds": round(r.seconds, 3), "winner": r.winner,
+                          "greedy": r.greedy, "stop_reason": r.stop_reason, "error": r.error}))
+    if not r.solved:
+        print(f"teriyaki: plan does not reach the goal ({r.stop_reason}{': ' + r.error if r.error else ''})",
+              file=sys.stderr)
+    return 0 if r.solved else 1
 
 
 def run_plan(args: argparse.Namespace) -> int:
@@ -62,9 +97,13 @@ def run_plan(args: argparse.Namespace) -> int:
     domain = resolve_domain(args.domain)
     # A remote model's actions are checked as they arrive, each instantiated when named: the first is checked
     # without waiting for the whole task's grounding (only a fallback grounds it).
-    task = (LazyTask if args.backend == "openai" else Task).from_files(domain, args.problem)
     backends = {"openai": _openai_planner, "hf": _hf_planner, "local": model_planner}
-    stream = backends[args.backend](args, domain).plan(task)
+    planner = backends[args.backend](args, domain)
+    left = time_left(args)
+    if left is not None and args.model and type(planner).__name__ == "RelationalPlanner":
+        return _plan_raced(args, domain, left)  # grounds the task itself, once
+    task = (LazyTask if args.backend == "openai" else Task).from_files(domain, args.problem)
+    stream = planner.plan(task)
     for i, action in enumerate(stream):
         print(ipc_line(i, action), flush=True)
     s = stream.summary

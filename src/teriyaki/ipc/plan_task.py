@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import gc
+import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -21,12 +22,13 @@ from pathlib import Path
 
 from ..model.relational.numpy_net import load_numpy_relational
 from ..model.relational.planner import RelationalPlanner, RelationalSummary
-from ..pddl import GroundAction, Task, TeriyakiError, load_domain, load_problem
+from ..pddl import DomainModel, GroundAction, Task, TeriyakiError, load_domain, load_problem
 from ..pddl.plan import Step, write_plan
 from ..pddl.validate import validate
-from ..planners import PLANNERS, PlannerTimeout
+from ..planners import PLANNERS, PlannerTimeout, cancel_scope
 from ..planners.compiled_ff import make_ff
 from ..planners.postprocess import eliminate_redundant
+from ..planners.race import BackgroundSearch
 from .config import (
     DEAD_ENDS,
     FALLBACK_LANDMARKS,
@@ -54,13 +56,15 @@ class TaskResult:
     first_plan_s: float | None = None  # when PLAN.1 (the first plan as found) was written
     first_steps: int | None = None  # of PLAN.1
     cost: float | None = None  # of the best plan (its actions' costs under a metric, else its length)
+    winner: str = "policy"  # whose plan came first: the policy and its searches, or the search raced beside them
 
 
-def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, plan_file: str | Path,
+def plan_task(dk: str | Path, domain_file: str | Path | DomainModel, task_file: str | Path, plan_file: str | Path,
               time_limit: float = TIME_LIMIT, fallback: str | None = "ff", improve_time: float = IMPROVE_TIME,
               improve_share_of: float | None = None, policy_share: float = 0.5,
               preferred_k: int = PREFERRED_K, value_queue: bool = VALUE_QUEUE,
-              dead_ends: bool = DEAD_ENDS, fallback_landmarks: bool = FALLBACK_LANDMARKS) -> TaskResult:
+              dead_ends: bool = DEAD_ENDS, fallback_landmarks: bool = FALLBACK_LANDMARKS,
+              race: bool = True) -> TaskResult:
     """Plans TASK and writes PLAN.1 as found; then the plan without its redundant actions as PLAN.2 if shorter;
     then, for `improve_time` x the time limit (or x `improve_share_of`, the user's limit when `time_limit` is what
     a watchdog left of it) at most, runs `fallback` from the initial state and writes that plan as the next PLAN.N
@@ -72,54 +76,100 @@ def plan_task(dk: str | Path, domain_file: str | Path, task_file: str | Path, pl
     it also keeps a queue ordered by the policy's value head. `dead_ends`: the greedy policy skips successors that
     the state equation proves dead ends (`planners.deadends`). `fallback_landmarks`: whether the `ff` fallback from
     the policy's last state keeps lama-first's landmark queues; the restart from the initial state takes the other
-    setting (a portfolio of the two)."""
+    setting (a portfolio of the two). `race`: the fallback also runs from the initial state from the start, in a
+    forked process (`planners.race`); the first plan of the two is taken and, where the policy's came first, the
+    race's is the improvement (written if cheaper) instead of a second run of the fallback."""
     t0 = time.perf_counter()
     deadline = t0 + time_limit
     net, _ = load_numpy_relational(dk)  # the numpy forward pass: no torch import, ~2 s less start-up
-    domain = load_domain(domain_file)
+    domain = domain_file if isinstance(domain_file, DomainModel) else load_domain(domain_file)
     net.vocab.check_domain(domain, str(dk))
     with _no_collection():
         task = Task(domain, load_problem(task_file, domain))
         make_ff(task)  # FF's kernel, which the policy's dead-end test, pace check and the ff fallback share: frozen too
     remaining = max(0.1, deadline - time.perf_counter())
+    # The fallback's own search from the initial state, at once, on the other core: the first valid plan of the two
+    # wins, so learning can only make the planner faster than that search alone (planners.race).
+    rival = BackgroundSearch(task, fallback, remaining) if fallback is not None and race else None
+    options = dict(net=net, fallback=fallback, remaining=remaining, deadline=deadline, preferred_k=preferred_k,
+                   value_queue=value_queue, dead_ends=dead_ends, fallback_landmarks=fallback_landmarks,
+                   policy_share=policy_share)
+    try:
+        return _plan(options, task, plan_file, rival, t0, improve_time * (improve_share_of or time_limit))
+    finally:
+        if rival is not None:
+            rival.stop()
+
+
+def _plan(options: dict, task: Task, plan_file: str | Path, rival: BackgroundSearch | None, t0: float,
+          window: float) -> TaskResult:
+    """The policy, its search and the fallbacks, cancelled the moment `rival` has a plan; then the improvements."""
+    fallback, deadline, remaining = options["fallback"], options["deadline"], options["remaining"]
     # The value search is weaker than ff on most of these domains, so it gets a small share; ff from the
     # policy's end state gets half of what is left and the restart from the initial state the rest.
-    planner = RelationalPlanner(net, fallback=fallback, search_expansions=10**9,
+    planner = RelationalPlanner(options["net"], fallback=fallback, search_expansions=10**9,
                                 search_time_limit=min(remaining / 10, 60.0), fallback_time_limit=remaining / 2,
                                 deadline=deadline)
-    planner.preferred_k, planner.value_queue, planner.dead_ends = preferred_k, value_queue, dead_ends
-    planner.fallback_landmarks = fallback_landmarks
+    planner.preferred_k, planner.value_queue = options["preferred_k"], options["value_queue"]
+    planner.dead_ends, planner.fallback_landmarks = options["dead_ends"], options["fallback_landmarks"]
     if fallback is not None:
-        planner.policy_deadline = time.perf_counter() + policy_share * remaining
+        planner.policy_deadline = time.perf_counter() + options["policy_share"] * remaining
     stream = planner.plan(task)
+    if rival is not None:
+        rival.on_answer(stream.cancel)
     plan = list(stream)
     s = stream.summary
-    stop_reason, error = s.stop_reason, s.error
-    if not s.reached_goal and time.perf_counter() < deadline:
+    stop_reason, error, winner = s.stop_reason, s.error, "policy"
+    if not s.reached_goal and (rival is None or not rival.done()) and time.perf_counter() < deadline:
         # The greedy prefix may have walked into a dead end (spanner: a spanner left behind; childsnack: the
         # wrong bread), where no search from its end can succeed. A plan file need not stream, so search
         # again from the initial state.
-        plan, error = _from_start(planner, task, deadline, fallback)
+        token = threading.Event()
+        if rival is not None:
+            rival.on_answer(token.set)
+        with cancel_scope(token):
+            plan, error = _from_start(planner, task, deadline, fallback)
         stop_reason = "restarted from the initial state"
+    if not (s.reached_goal or (plan and task.is_goal(_end(task, plan)))) and rival is not None:
+        rival.wait(max(0.0, deadline - time.perf_counter()))
+        if rival.plan() is not None:
+            plan, error, winner = rival.plan(), None, "race"
+            stop_reason = f"{fallback} beside the policy found a plan first"
+        elif rival.error and not plan:
+            error = error or rival.error
     verdict = validate(task, [Step(a.name, a.args) for a in plan])
     if not verdict.valid:
         return TaskResult(False, None, None, time.perf_counter() - t0, s.first_action_s, False, stop_reason,
-                          error or str(verdict.failure))
+                          error or str(verdict.failure), winner=winner)
     # PLAN.1 as found, at once (the agile score counts its time); the plan without its redundant actions next
     # (ferry hard p13: 8.5 s for 1,841 steps, none redundant), and the improvement phase's, each as the next PLAN.N
     # only where it costs less: the last one written is the best (the watchdog reports it if it stops the run).
     out = Path(f"{plan_file}.1")
     write_plan(out, plan)
-    result = TaskResult(True, out, len(plan), 0.0, s.first_action_s, s.greedy, stop_reason, removed=0,
-                        first_plan_s=time.perf_counter() - t0, first_steps=len(plan), cost=_cost(plan))
+    result = TaskResult(True, out, len(plan), 0.0, s.first_action_s, s.greedy and winner == "policy", stop_reason,
+                        removed=0, first_plan_s=time.perf_counter() - t0, first_steps=len(plan), cost=_cost(plan),
+                        winner=winner)
     shorter, result.removed = _shortened(task, plan, deadline)
     _keep_if_cheaper(result, shorter, plan_file)
-    window = improve_time * (improve_share_of or time_limit)
-    better = _improve(task, fallback, min(deadline, time.perf_counter() + window))
-    if better is not None:
-        _keep_if_cheaper(result, better, plan_file)
+    until = min(deadline, time.perf_counter() + window)
+    if rival is not None and winner == "policy" and window > 0:  # the rival is the improvement: ff from the start
+        if rival.wait(max(0.0, until - time.perf_counter())) and rival.plan() is not None:
+            _keep_if_cheaper(result, rival.plan(), plan_file)
+    elif rival is None:
+        better = _improve(task, fallback, until)
+        if better is not None:
+            _keep_if_cheaper(result, better, plan_file)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _end(task: Task, plan: list[GroundAction]) -> int:
+    state = task.init
+    for a in plan:
+        if not task.is_applicable(state, a):
+            return task.init
+        state = task.apply(state, a)
+    return state
 
 
 def _keep_if_cheaper(result: TaskResult, plan: list[GroundAction], plan_file: str | Path) -> None:
