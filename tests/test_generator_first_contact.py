@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from test_pddl_features import val
 from test_walk_generator import GRIPPER
 

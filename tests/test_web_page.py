@@ -107,3 +107,63 @@ def test_blocksworld_page_shows_atoms(server: str, browser) -> None:
     assert page.locator("#checks li", has_text="goal reached").count() >= 1
     assert page.locator("#plan li[data-action]").count() >= 1
     page.close()
+
+
+LIGHTS = """(define (domain lights) (:requirements :strips :typing :negative-preconditions) (:types light)
+ (:predicates (on ?l - light))
+ (:action switch-on :parameters (?l - light) :precondition (not (on ?l)) :effect (on ?l))
+ (:action switch-off :parameters (?l - light) :precondition (on ?l) :effect (not (on ?l))))"""
+ALL_OFF = """(define (problem off) (:domain lights) (:objects l1 l2 l3 - light)
+ (:init (on l1) (on l2) (on l3)) (:goal (and (not (on l1)) (not (on l2)) (not (on l3)))))"""
+
+
+@pytest.fixture(scope="module")
+def model_server(tmp_path_factory: pytest.TempPathFactory):
+    """A pipeline's model folder (a domain no built-in knows, a goal of negated atoms), served by name."""
+    import subprocess
+    import sys
+
+    tmp = tmp_path_factory.mktemp("page-model")
+    (tmp / "lights.pddl").write_text(LIGHTS)
+    (tmp / "off.pddl").write_text(ALL_OFF)
+    r = subprocess.run([sys.executable, "-m", "teriyaki.cli", "pipeline", str(tmp / "lights.pddl"),
+                        str(tmp / "off.pddl"), "--out", str(tmp / "run"), "--tasks", "30", "--held-out", "4",
+                        "--time-budget", "60", "--epochs", "4", "--hidden", "16", "--iterations", "2",
+                        "--eval-time", "5", "--quiet"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    proc, url = start_server("--model", f"lights={tmp / 'run' / 'model'}")
+    yield url, tmp
+    proc.terminate()
+    proc.wait(timeout=30)
+
+
+def test_a_served_pipeline_model_has_its_own_live_page(model_server, browser) -> None:
+    """Issue 43: any served model can be watched and disturbed: its test tasks, the state as atoms with the goal's
+    literals still missing (negated ones too), SPEM on the domain's own disturbances, a pasted problem."""
+    url, _ = model_server
+    page = browser.new_page(viewport={"width": 1100, "height": 700})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(url + "/ui/?domain=lights&speed=2&seed=3")
+    page.wait_for_selector("#atoms li", timeout=30_000)
+    assert page.locator("#world").is_hidden() and page.locator("#problem").is_visible()
+    assert "lights" in page.locator("#domain option").all_inner_texts()  # beside the built-ins
+    tasks = page.locator("#task option").all_inner_texts()
+    assert len(tasks) == 4  # the model folder's held-out tasks
+    page.wait_for_function("episodes >= 1", timeout=60_000)
+    assert page.locator("#checks li", has_text="goal reached").count() >= 1
+
+    # a pasted problem: three lights on, all to be switched off; the page lists what is still missing
+    page.evaluate("document.querySelector('#problem details').open = true")
+    page.fill("#problem-text", ALL_OFF)
+    page.click("#load-problem")
+    page.wait_for_function("state && state.goal.includes('(not (on l1))')", timeout=30_000)
+    page.wait_for_function("episodes >= 2", timeout=60_000)
+    assert page.evaluate("state.missing.length") == 0
+    # a random disturbance (someone switches a light) makes SPEM act again
+    page.click("#disturb")
+    page.wait_for_function("episodes >= 3", timeout=60_000)
+    assert page.evaluate("state.inapplicable_dispatched") == 0 and page.evaluate("state.disturbances") >= 1
+    assert not errors, errors
+    page.close()

@@ -98,6 +98,7 @@ def run_pipeline(cfg: PipelineConfig, command: list[str] | None = None, progress
     train, test = _generate(cfg, progress)
     gen_seconds = time.perf_counter() - t0
     learned = _learn(cfg, train, cfg.time_budget - gen_seconds, progress)
+    _bundle(cfg, test)
     rows = _evaluate(cfg, test, progress)
     summary = {**_summarise(rows), "generated": len(train) + len(test), "train_tasks": len(train),
                "distribution": _distribution(cfg, learned, rows),
@@ -189,6 +190,15 @@ def _learn(cfg: PipelineConfig, train: list[Path], budget: float, progress: bool
                     | {"pipeline": str(cfg.out / "pipeline.json")})
     atomic_write_json(record, {"settings": settings, "summary": summary})
     return summary
+
+
+def _bundle(cfg: PipelineConfig, test: list[Path]) -> None:
+    """The domain and the held-out tasks into the model folder, so that it stands alone: `serve --model NAME=DIR`
+    shows them on the live page, wherever the folder is copied to."""
+    atomic_write_text(cfg.out / MODEL / "domain.pddl", Path(cfg.domain).read_text())
+    shutil.rmtree(cfg.out / MODEL / "tasks", ignore_errors=True)
+    for path in test:
+        atomic_write_text(cfg.out / MODEL / "tasks" / path.name, path.read_text())
 
 
 # ---------------------------------------------------------------- 3. evaluate

@@ -41,7 +41,7 @@ def simulate(domain_spec: str, episodes: int, planner, mode: str, disturbance_ra
     for i, problem in enumerate(tqdm(problems, desc=f"simulate {label} {mode}", disable=not progress,
                                      file=sys.stderr)):
         task = Task(domain, load_problem_text(problem, domain, f"<episode {i}>"))
-        goal = frozenset(task.facts(task.goal.pos))
+        goal = task.goal_literals()
         rng = random.Random(seed * 100_003 + i)
         if is_joint_bar(domain):
             cfg = JointBarConfig(**{k: v for k, v in params.items() if k in ("links", "step")})

@@ -18,6 +18,7 @@ from typing import Protocol
 
 from ..domains.joint_bar import JointBarConfig
 from ..pddl import GroundAction, Task
+from ..pddl.task import NOT
 
 
 class Executor(Protocol):
@@ -53,7 +54,6 @@ class SimulatedWorld:
         self.inapplicable_dispatched = 0
         self.disturbances = 0
         self.goal_changes = 0
-        self.goal_predicates = sorted({f[0] for f in goal})
 
     def observe(self) -> int:
         return self.state
@@ -103,13 +103,22 @@ class SimulatedWorld:
         return changed
 
     def new_goal(self) -> bool:
-        """The goal's predicates as they hold a random walk away (reachable by construction)."""
+        """The goal's predicates as they hold a random walk away (reachable by construction); the atoms it asks to be
+        false (`("not", ...)` facts), those of them false there."""
         state = self._random_walk(self.state, 4 * max(1, len(self._goal)))
-        goal = frozenset(f for f in self.task.facts(state) if f[0] in self.goal_predicates)
+        goal = walked_goal(self.task, state, self._goal)
         if not goal or goal == self._goal:
             return False
         self._goal = goal
         return True
+
+
+def walked_goal(task: Task, state: int, goal: frozenset[tuple[str, ...]]) -> frozenset[tuple[str, ...]]:
+    """A goal like `goal` that holds in `state`: the atoms of its positive predicates true there, and its negative
+    literals whose atoms are false there."""
+    predicates = {f[0] for f in goal if f[0] != NOT}
+    facts = set(task.facts(state))
+    return frozenset({f for f in facts if f[0] in predicates} | {f for f in goal if f[0] == NOT and f[1:] not in facts})
 
 
 class SimulatedJointBar(SimulatedWorld):

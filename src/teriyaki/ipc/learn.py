@@ -105,10 +105,10 @@ def learn(cfg: LearnConfig, progress: bool = True) -> dict:
         samples = samples_of(pairs, net.vocab, cfg.max_actions, cfg.seed, labels)
         meta = {"tag": domain.name.upper(), "domain_name": domain.name, "train_tasks": len(cfg.tasks),
                 "solved_tasks": sum(teachers.values()), "trained_tasks": len(pairs), "teachers": teachers,
-                "teacher_costs": [_cost(p.task, p.plan)[0] for p in pairs],
                 "samples": len(samples), "seed": cfg.seed, "teacher_seconds": round(time.perf_counter() - t0, 1)}
         epoch, step, loss = _fit(cfg, net, samples, meta, stop, progress, t0)
     return {**meta, "epochs": epoch, "steps": step, "train_loss": loss, "stopped": stop.set,
+            "teacher_costs": [_cost(p.task, p.plan)[0] for p in pairs],
             "seconds": round(time.perf_counter() - t0, 1)}
 
 

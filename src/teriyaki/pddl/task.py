@@ -38,6 +38,9 @@ State = NewType("State", int)
 _SUCCESSOR_CACHE_LIMIT = 2_000_000  # states; ~0.5 GB for joint_bar, whose whole space is ~3e5 states
 
 
+NOT = "not"  # a goal literal's marker in executors' goal facts: PDDL reserves the word, no predicate has the name
+
+
 class TaskSemantics:
     """What a task is before any action is grounded, and the simulator every task shares: the objects and their
     types, the static facts, the atom table a state's bits index, and `is_applicable` / `apply` / `is_goal` with
@@ -65,9 +68,11 @@ class TaskSemantics:
         return _intern(self.atoms, self.atom_index, atom)
 
     def with_goal(self, facts: Iterable[tuple[str, ...]]) -> Self:
-        """The same task with another (conjunctive) goal; grounding and caches are shared."""
+        """The same task with another (conjunctive) goal; grounding and caches are shared. A fact `("not", p, x...)`
+        asks for `(p x...)` to be false (`goal_literals`)."""
         other = copy.copy(self)
-        goal = And(tuple(Atom(f[0], tuple(f[1:])) for f in sorted(facts)))
+        goal = And(tuple(Not(Atom(f[1], tuple(f[2:]))) if f[0] == NOT else Atom(f[0], tuple(f[1:]))
+                         for f in sorted(facts)))
         other.problem = dataclasses.replace(self.problem, goal=goal)
         other.goal = Condition(self.grounder.ground(goal, {}))
         return other
@@ -110,6 +115,12 @@ class TaskSemantics:
         return self.goal.holds(state)
 
     # ------------------------------------------------------------ conversions
+    def goal_literals(self) -> frozenset[tuple[str, ...]]:
+        """The goal's literals as facts, what an executor's goal is (`with_goal` reads them back): its atoms, and
+        `("not", p, x...)` for each atom it asks to be false ("all lights off"). A goal beyond literals (a
+        disjunction, a quantifier) gives its top-level atoms only."""
+        return frozenset(self.facts(self.goal.pos)) | {(NOT, *f) for f in self.facts(self.goal.neg)}
+
     def facts(self, state: int) -> list[tuple[str, ...]]:
         """The fluent atoms true in `state`, as (predicate, arg, ...) tuples, in atom order."""
         out, i = [], 0

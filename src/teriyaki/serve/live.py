@@ -19,10 +19,11 @@ from ..domains import is_joint_bar, resolve_domain
 from ..domains.blocksworld import generate as blocksworld_problems
 from ..domains.joint_bar import generate_texts
 from ..execution.live import LiveWorld, Stopped
-from ..execution.simulated import Durations
+from ..execution.simulated import Durations, walked_goal
 from ..execution.spem import MODES, run_episode
 from ..pddl import Task, TeriyakiError, load_problem_text
-from .registry import Registry
+from ..pddl.task import NOT
+from .registry import Registry, model_tasks
 
 PLANNERS = ("model", "bfs", "gbfs", "ff")
 DOMAINS = ("joint_bar_macro", "joint_bar_no_macro", "blocksworld")
@@ -34,29 +35,57 @@ class LiveSession:
 
     def __init__(self, registry: Registry, send: Callable[[dict], None], domain: str = "joint_bar_macro",
                  planner: str = "model", mode: str = "spem", speed: float = 1.0, seed: int | None = None,
-                 action_seconds: float = 1.0, links: int = 4) -> None:
-        if domain not in DOMAINS:
-            raise TeriyakiError(f"domain {domain!r}: the page knows {', '.join(DOMAINS)}")
+                 action_seconds: float = 1.0, links: int = 4, problem: str | None = None) -> None:
+        # `domain`: a built-in, or the name of a model the server was started with (`serve --model NAME=DIR`): its
+        # domain, its test tasks (`problem`: one of their names, or a pasted problem's text), its model
+        self.model = domain if domain in registry.models else None
+        if domain not in DOMAINS and self.model is None:
+            raise TeriyakiError(f"domain {domain!r}: the page knows {', '.join(page_domains(registry))}")
         if not 2 <= links <= 12:
             raise TeriyakiError(f"links {links}: 2 to 12")
         self.registry, self.send, self.domain_name, self.links = registry, send, domain, links
         self.rng = random.Random(seed if seed is not None else time.time_ns())
-        self.domain = resolve_domain(domain)
-        self.task = Task(self.domain, load_problem_text(self._problem_text(), self.domain, "live problem"))
+        if self.model is not None:
+            text, self.tasks = model_tasks(registry.models[domain])
+            self.domain_key, self.domain = registry.domain(text)
+        else:
+            self.tasks = {}
+            self.domain_key, self.domain = domain, resolve_domain(domain)
+        self.task_name, self.task = self._load(problem)
         self.joint_bar = is_joint_bar(self.domain)
         self.speed, self.action_seconds = speed, action_seconds
         self.planner_name, self.mode = planner, mode
         self._check_choice(planner, mode)
-        self.world = self._new_world(frozenset(self.task.facts(self.task.goal.pos)), self.task.init)
+        self.world = self._new_world(self.task.goal_literals(), self.task.init)
         self._changed = threading.Event()
         self._restart = False
         self._thread: threading.Thread | None = None
+
+    def _load(self, problem: str | None) -> tuple[str, Task]:
+        """(name, task) of a listed task's name, a pasted problem's text, or by default the first listed task (a
+        model) or a generated one (a built-in)."""
+        if problem is None and self.model is not None:
+            if not self.tasks:
+                raise TeriyakiError(f"model {self.model!r}: its folder lists no tasks; paste a problem")
+            problem = next(iter(self.tasks))
+        if problem is None:
+            name, text = "generated", self._problem_text()
+        elif problem in self.tasks:
+            name, text = problem, self.tasks[problem]
+        elif problem.lstrip().startswith("("):
+            name, text = "pasted", problem
+        else:
+            raise TeriyakiError(f"problem {problem[:40]!r}: not one of the model's tasks "
+                                f"({', '.join(list(self.tasks)[:8]) or 'none'}) nor PDDL text")
+        return name, Task(self.domain, load_problem_text(text, self.domain, f"live problem ({name})"))
 
     # ------------------------------------------------------------ the page's view
     def layout(self) -> dict:
         """What the page needs once: the chain of links and joints, the angles, the goal's choices."""
         out: dict = {"type": "layout", "domain": self.domain_name, "planners": list(PLANNERS), "modes": list(MODES),
-                     "planner": self.planner_name, "mode": self.mode, "speed": self.speed}
+                     "planner": self.planner_name, "mode": self.mode, "speed": self.speed,
+                     "domains": page_domains(self.registry), "model": self.model, "tasks": list(self.tasks),
+                     "task": self.task_name}
         if self.joint_bar:
             objects = self.task.objects
             out["links"] = sorted((o for o, t in objects.items() if t == "link"), key=_number)
@@ -69,8 +98,11 @@ class LiveSession:
         """The world's current state as an event for the page (`why`: what changed it)."""
         world = self.world
         facts = self.task.facts(world.observe())
+        goal = world.goal()
+        true = set(facts)
+        missing = [f for f in goal if (f[1:] in true if f[0] == NOT else f not in true)]
         out = {"type": "state", "why": why, "t": round(world.now, 3), "facts": [_show(f) for f in facts],
-               "goal": sorted(_show(f) for f in world.goal()),
+               "goal": sorted(_show(f) for f in goal), "missing": sorted(_show(f) for f in missing),
                "executing": str(world.executing) if world.executing is not None else None,
                "disturbances": world.disturbances, "goal_changes": world.goal_changes,
                "inapplicable_dispatched": world.inapplicable_dispatched}
@@ -121,8 +153,7 @@ class LiveSession:
     def _planner(self):
         if self.planner_name != "model":
             return self.planner_name
-        key, domain = self.domain_name, self.domain
-        return self.registry.planner(key, domain, None)
+        return self.registry.planner(self.domain_key, self.domain, self.model)
 
     # ------------------------------------------------------------ the page's commands
     def command(self, msg: dict) -> None:
@@ -145,6 +176,12 @@ class LiveSession:
             self._random_disturbance()
         elif cmd == "speed":
             self.world.speed = self.speed = max(0.05, min(50.0, float(msg["value"])))
+        elif cmd == "problem":  # another of the model's tasks, or a pasted problem: a new world, the monitor anew
+            self.task_name, self.task = self._load(str(msg.get("name") or msg.get("text") or ""))
+            self.close()
+            self.world = self._new_world(self.task.goal_literals(), self.task.init)
+            self.start()
+            return
         elif cmd == "restart":
             planner, mode = str(msg.get("planner", self.planner_name)), str(msg.get("mode", self.mode))
             self._check_choice(planner, mode)
@@ -181,12 +218,11 @@ class LiveSession:
             joints = self.layout()["joints"]
             pool = [a for a in self.layout()["angles"] if _number(a) >= 270 or _number(a) == 0]  # [-90, 0] deg
             return frozenset(("angle_joint", self.rng.choice(pool), j) for j in joints)
-        predicates = {f[0] for f in self.world.goal()}
         state = self.world.observe()
         for _ in range(12):
             actions = self.task.applicable_actions(state)
             state = self.task.apply(state, self.rng.choice(actions)) if actions else state
-        return frozenset(f for f in self.task.facts(state) if f[0] in predicates) or self.world.goal()
+        return walked_goal(self.task, state, self.world.goal()) or self.world.goal()
 
     def _random_disturbance(self) -> None:
         state = self.world.observe()
@@ -202,5 +238,12 @@ def _number(name: str) -> int:
     return int(m.group(1)) if m else 0
 
 
+def page_domains(registry: Registry) -> list[str]:
+    """What the page can show: the built-in domains, then the models the server was started with."""
+    return [*DOMAINS, *(name for name in registry.models if name not in DOMAINS)]
+
+
 def _show(f: tuple[str, ...]) -> str:
+    if f[0] == NOT:
+        return f"(not {_show(f[1:])})"
     return "(" + " ".join(f) + ")"

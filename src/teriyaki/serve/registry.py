@@ -85,6 +85,26 @@ class Registry:
         return out
 
 
+def model_tasks(folder: Path) -> tuple[str, dict[str, str]]:
+    """A served model folder's domain text and its test tasks (name -> text): the folder's own `domain.pddl` and
+    `tasks/` (the pipeline bundles them), else those of the pipeline run that made it (config.json's `pipeline`:
+    its `domain.pddl` and `tasks/test`). One-line error where neither is there."""
+    import json  # noqa: PLC0415
+
+    places = [(folder / "domain.pddl", folder / "tasks")]
+    config = folder / "config.json"
+    if config.exists():
+        made_by = json.loads(config.read_text()).get("pipeline")
+        if made_by:
+            run = Path(made_by).parent
+            places.append((run / "domain.pddl", run / "tasks" / "test"))
+    for domain, tasks in places:
+        if domain.exists():
+            found = sorted(tasks.glob("*.pddl")) if tasks.is_dir() else []
+            return domain.read_text(), {f.stem: f.read_text() for f in found}
+    raise TeriyakiError(f"{folder}: no domain.pddl in the model folder (nor in the pipeline run that made it)")
+
+
 def _set_fallback_limit(planner, seconds: float) -> None:
     for p in (planner, getattr(planner, "sequence", None), getattr(planner, "relational", None)):
         if p is not None and hasattr(p, "fallback_time_limit"):

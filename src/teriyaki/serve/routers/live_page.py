@@ -78,7 +78,7 @@ async def _start_session(ws: WebSocket, state: ServerState, send) -> LiveSession
         session = LiveSession(state.registry, send, domain=q.get("domain", "joint_bar_macro"),
                               planner=q.get("planner", "model"), mode=q.get("mode", "spem"),
                               speed=float(q.get("speed", 1.0)), seed=int(q["seed"]) if "seed" in q else None,
-                              links=int(q.get("links", 4)))
+                              links=int(q.get("links", 4)), problem=q.get("problem"))
         await anyio.to_thread.run_sync(session.start)
     except (TeriyakiError, ValueError) as e:
         await ws.send_json({"type": "error", "message": str(e)})

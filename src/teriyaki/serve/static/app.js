@@ -10,7 +10,7 @@ let plan = [], executed = 0, buffer = [], episodes = 0, replans = 0, actions = 0
 
 function connect() {
   const q = new URLSearchParams();
-  for (const k of ["domain", "planner", "mode", "speed", "seed", "links", "key"]) if (params.get(k)) q.set(k, params.get(k));
+  for (const k of ["domain", "planner", "mode", "speed", "seed", "links", "key", "problem"]) if (params.get(k)) q.set(k, params.get(k));
   ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/v1/live?${q}`);
   ws.onopen = () => setStatus("connected", "ok");
   ws.onclose = (e) => setStatus(`closed ${e.reason || ""}`.trim(), "bad");
@@ -48,6 +48,11 @@ function handle(e) {
 // ------------------------------------------------------------ controls
 function setupControls(l) {
   fill($("planner"), l.planners, l.planner); fill($("mode"), l.modes, l.mode);
+  fill($("domain"), l.domains || [l.domain], l.domain);
+  if (l.model) { // a served model: its test tasks, or a pasted problem
+    $("problem").hidden = false;
+    fill($("task"), l.task === "pasted" ? [...l.tasks, "pasted"] : l.tasks, l.task);
+  }
   $("speed").value = l.speed; $("speed-value").textContent = `${l.speed}x`;
   const goal = $("goal-joints"); goal.innerHTML = "";
   if (l.joints) {
@@ -73,6 +78,13 @@ $("set-goal").onclick = () => {
   const angles = {}; for (const j of layout.joints) angles[j] = parseInt($(`goal-${j}`).value, 10);
   send({ cmd: "goal", angles });
 };
+$("domain").onchange = () => { // another domain or model: a new session, as its address says
+  const q = new URLSearchParams(location.search); q.set("domain", $("domain").value); q.delete("problem");
+  location.search = q.toString();
+};
+function newProblem(cmd) { plan = []; buffer = []; executed = 0; $("plan").innerHTML = ""; previousFacts = new Set(); send(cmd); }
+$("task").onchange = () => { if ($("task").value !== "pasted") newProblem({ cmd: "problem", name: $("task").value }); };
+$("load-problem").onclick = () => newProblem({ cmd: "problem", text: $("problem-text").value });
 $("random-goal").onclick = () => send({ cmd: "random-goal" });
 $("disturb").onclick = () => send({ cmd: "disturb" });
 $("download").onclick = () => {
@@ -177,8 +189,11 @@ function drawAtoms(s) {
     if (goal.has(f)) li.classList.add("goal");
     ul.append(li);
   }
-  const missing = s.goal.filter((g) => !s.facts.includes(g));
-  if (missing.length) { const li = document.createElement("li"); li.textContent = `goal still to reach: ${missing.join(" ")}`; ul.append(li); }
+  const missing = s.missing || s.goal.filter((g) => !s.facts.includes(g));
+  if (missing.length) {
+    const li = document.createElement("li"); li.id = "missing"; li.className = "missing";
+    li.textContent = `goal still to reach: ${missing.join(" ")}`; ul.append(li);
+  }
   previousFacts = new Set(s.facts);
 }
 connect();
