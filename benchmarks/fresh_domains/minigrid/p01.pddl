@@ -1,0 +1,71 @@
+(define (problem grid_room4_fpl_s0_seed1_n0)
+  (:domain grid)
+  (:objects
+    p0 p1 p2 p3 p4 p5 p6 p7 p8 p9 p10 p11 p12 p13 p14 p15
+   
+   
+  )
+  (:init
+    ; Object types
+    (place p0) (place p1) (place p2) (place p3) (place p4) (place p5) (place p6) (place p7) (place p8) (place p9) (place p10) (place p11) (place p12) (place p13) (place p14) (place p15)
+   
+   
+    ; Open/locked cells
+    (open p0) (open p1) (open p2) (open p3) (open p4) (open p5) (open p6) (open p7) (open p8) (open p9) (open p10) (open p11) (open p12) (open p13) (open p14) (open p15)
+    ; Connected cells
+    (conn p0 p1)
+    (conn p0 p4)
+    (conn p1 p0)
+    (conn p1 p2)
+    (conn p1 p5)
+    (conn p2 p1)
+    (conn p2 p3)
+    (conn p2 p6)
+    (conn p3 p2)
+    (conn p3 p7)
+    (conn p4 p0)
+    (conn p4 p5)
+    (conn p4 p8)
+    (conn p5 p4)
+    (conn p5 p1)
+    (conn p5 p6)
+    (conn p5 p9)
+    (conn p6 p5)
+    (conn p6 p2)
+    (conn p6 p7)
+    (conn p6 p10)
+    (conn p7 p6)
+    (conn p7 p3)
+    (conn p7 p11)
+    (conn p8 p4)
+    (conn p8 p9)
+    (conn p8 p12)
+    (conn p9 p8)
+    (conn p9 p5)
+    (conn p9 p10)
+    (conn p9 p13)
+    (conn p10 p9)
+    (conn p10 p6)
+    (conn p10 p11)
+    (conn p10 p14)
+    (conn p11 p10)
+    (conn p11 p7)
+    (conn p11 p15)
+    (conn p12 p8)
+    (conn p12 p13)
+    (conn p13 p12)
+    (conn p13 p9)
+    (conn p13 p14)
+    (conn p14 p13)
+    (conn p14 p10)
+    (conn p14 p15)
+    (conn p15 p14)
+    (conn p15 p11)
+    ; Lock and key shapes
+    ; Key placement
+    ; Robot placement
+    (at-robot p8)
+    (arm-empty)
+  )
+  (:goal (at-robot p6))
+)

@@ -1,0 +1,20 @@
+
+
+
+(define (problem tsp-4)
+(:domain tsp)
+(:objects p1 p2 p3 p4 )
+(:init
+(at p1)
+)
+(:goal
+(and
+(visited p1)
+(visited p2)
+(visited p3)
+(visited p4)
+)
+)
+)
+
+

@@ -1,0 +1,87 @@
+
+
+
+(define (problem tireworld-5)
+(:domain tyreworld)
+(:objects 
+the-hub1 the-hub2 the-hub3 the-hub4 the-hub5 
+- hub
+nuts1 nuts2 nuts3 nuts4 nuts5 
+- nut
+
+r1 w1 r2 w2 r3 w3 r4 w4 r5 w5 
+- wheel
+)
+(:init
+(in jack boot)
+(in pump boot)
+(in wrench boot)
+(unlocked boot)
+(closed boot)
+(intact r1)
+(in r1 boot)
+(not-inflated r1)
+(intact r2)
+(in r2 boot)
+(not-inflated r2)
+(intact r3)
+(in r3 boot)
+(not-inflated r3)
+(intact r4)
+(in r4 boot)
+(not-inflated r4)
+(intact r5)
+(in r5 boot)
+(not-inflated r5)
+(on w1 the-hub1)
+(on-ground the-hub1)
+(tight nuts1 the-hub1)
+(fastened the-hub1)
+(on w2 the-hub2)
+(on-ground the-hub2)
+(tight nuts2 the-hub2)
+(fastened the-hub2)
+(on w3 the-hub3)
+(on-ground the-hub3)
+(tight nuts3 the-hub3)
+(fastened the-hub3)
+(on w4 the-hub4)
+(on-ground the-hub4)
+(tight nuts4 the-hub4)
+(fastened the-hub4)
+(on w5 the-hub5)
+(on-ground the-hub5)
+(tight nuts5 the-hub5)
+(fastened the-hub5)
+)
+(:goal
+(and
+(on r1 the-hub1)
+(inflated r1)
+(tight nuts1 the-hub1)
+(in w1 boot)
+(on r2 the-hub2)
+(inflated r2)
+(tight nuts2 the-hub2)
+(in w2 boot)
+(on r3 the-hub3)
+(inflated r3)
+(tight nuts3 the-hub3)
+(in w3 boot)
+(on r4 the-hub4)
+(inflated r4)
+(tight nuts4 the-hub4)
+(in w4 boot)
+(on r5 the-hub5)
+(inflated r5)
+(tight nuts5 the-hub5)
+(in w5 boot)
+(in wrench boot)
+(in jack boot)
+(in pump boot)
+(closed boot)
+)
+)
+)
+
+
