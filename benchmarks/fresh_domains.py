@@ -8,6 +8,7 @@ name their commit.
     python benchmarks/fresh_domains.py prepare --generators DIR [--tarski-python PY]   # the tasks (committed)
     python benchmarks/fresh_domains.py learn [--domains a,b]    # reports/fresh_domains/learn.jsonl, models in /tmp
     python benchmarks/fresh_domains.py plan  [--domains a,b]    # reports/fresh_domains/plan.jsonl
+    python benchmarks/fresh_domains.py run   [--domains a,b]    # learn, then plan, one domain after the other
     python benchmarks/fresh_domains.py table                    # the generated part of docs/fresh_domains.md
 
 The source: AI-Planning/pddl-generators (https://github.com/AI-Planning/pddl-generators, the field's generator
@@ -149,7 +150,8 @@ def test_tasks(domain: str) -> list[Path]:
 def learn(domain: str) -> dict:
     out = MODELS / domain
     cmd = [*TERIYAKI, "pipeline", str(TASKS / domain / "domain.pddl"), str(example(domain)), "--out", str(out),
-           "--time-budget", str(LEARN_BUDGET), "--held-out", "10", "--workers", "1", "--quiet"]
+           "--time-budget", str(LEARN_BUDGET), "--held-out", "10", "--eval-time", "5",
+           "--workers", "1", "--quiet"]
     code, text, seconds = run_child(cmd, LEARN_BUDGET + 900)
     row = {"domain": domain, "exit": code, "seconds": round(seconds, 1),
            "command": " ".join(["teriyaki", *cmd[3:]]).replace(str(ROOT) + "/", "")}
@@ -289,9 +291,31 @@ def write_table() -> None:
     DOC.write_text(head + begin + "\n" + table() + end + tail)
 
 
+def _learn_once(domain: str, rerun: bool) -> None:
+    done = {r["domain"] for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)
+            if not rerun or r.get("commit") == head_commit()}
+    if domain not in done:
+        row = learn(domain)
+        _append(OUT / "learn.jsonl", [row])
+        print(json.dumps(row), file=sys.stderr, flush=True)
+
+
+def _plan_all(domain: str, limit: float, rerun: bool) -> None:
+    done = {r["task"] for r in load_results(OUT / "plan.jsonl", newest=True)
+            if not rerun or r.get("commit") == head_commit()}
+    if not (MODELS / domain / "model" / "config.json").exists():
+        print(f"{domain}: no model at {MODELS / domain} (run learn first)", file=sys.stderr)
+        return
+    for task in test_tasks(domain):
+        if f"{domain}/{task.stem}" not in done:
+            rows = plan(domain, task, limit)
+            _append(OUT / "plan.jsonl", rows)
+            print(json.dumps(rows), file=sys.stderr, flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("kind", choices=["prepare", "learn", "plan", "table"])
+    ap.add_argument("kind", choices=["prepare", "learn", "plan", "run", "table"])
     ap.add_argument("--domains", default=",".join(DOMAINS))
     ap.add_argument("--generators", type=Path, help="prepare: a clone of AI-Planning/pddl-generators")
     ap.add_argument("--tarski-python", default=sys.executable, help="prepare: a Python with tarski (delivery)")
@@ -301,26 +325,12 @@ def main() -> None:
     domains = [d for d in args.domains.split(",") if d]
     if args.kind == "prepare":
         prepare(args.generators, args.tarski_python)
-    elif args.kind == "learn":
-        done = {r["domain"] for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)
-                if not args.rerun or r.get("commit") == head_commit()}
+    elif args.kind in ("learn", "plan", "run"):
         for d in domains:
-            if d not in done:
-                row = learn(d)
-                _append(OUT / "learn.jsonl", [row])
-                print(json.dumps(row), file=sys.stderr, flush=True)
-    elif args.kind == "plan":
-        done = {r["task"] for r in load_results(OUT / "plan.jsonl", newest=True)
-                if not args.rerun or r.get("commit") == head_commit()}
-        for d in domains:
-            if not (MODELS / d / "model" / "config.json").exists():
-                print(f"{d}: no model at {MODELS / d} (run learn first)", file=sys.stderr)
-                continue
-            for task in test_tasks(d):
-                if f"{d}/{task.stem}" not in done:
-                    rows = plan(d, task, args.limit)
-                    _append(OUT / "plan.jsonl", rows)
-                    print(json.dumps(rows), file=sys.stderr, flush=True)
+            if args.kind in ("learn", "run"):
+                _learn_once(d, args.rerun)
+            if args.kind in ("plan", "run"):
+                _plan_all(d, args.limit, args.rerun)
     else:
         write_table()
         print(table())
