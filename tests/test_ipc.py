@@ -292,3 +292,17 @@ def test_the_raced_search_plans_as_the_same_search_here_and_stops_on_demand() ->
     assert not rival.wait(0.2)
     rival.stop()
     assert rival.wait(10) and rival.plan() is None and "without an answer" in rival.error
+
+
+def test_plan_keeps_its_time_limit_where_neither_the_policy_nor_ff_can_plan(ferry_dk: Path, tmp_path: Path) -> None:
+    """`plan --model DK --time-limit S` on a task no plan exists for (two cars on a one-car ferry: the relaxation
+    cannot tell, so ff searches the reachable states and the policy wanders): the command ends by itself or by its
+    watchdog, with exit 1, no plan printed and one line saying why."""
+    text = (FERRY / "testing" / "medium" / "p01.pddl").read_text()
+    start = text.index("(:goal")
+    impossible = tmp_path / "impossible.pddl"
+    impossible.write_text(text[:start] + "(:goal (and (on car1) (on car2) (at car3 loc15)))\n)\n")
+    r = cli("plan", str(FERRY / "domain.pddl"), str(impossible), "--model", str(ferry_dk), "--time-limit", "4")
+    assert r.returncode == 1 and not r.stdout.strip()
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and ("time limit of 4 s" in lines[0] or "does not reach the goal" in lines[0])

@@ -90,6 +90,7 @@ def _plan_raced(args: argparse.Namespace, domain, left: float) -> int:
 
 def run_plan(args: argparse.Namespace) -> int:
     from ..domains import resolve_domain
+    from ..model.arch import checkpoint_arch
     from ..pddl import Task
     from ..pddl.lazy import LazyTask
     from ..pddl.plan import ipc_line
@@ -97,13 +98,12 @@ def run_plan(args: argparse.Namespace) -> int:
     domain = resolve_domain(args.domain)
     # A remote model's actions are checked as they arrive, each instantiated when named: the first is checked
     # without waiting for the whole task's grounding (only a fallback grounds it).
-    backends = {"openai": _openai_planner, "hf": _hf_planner, "local": model_planner}
-    planner = backends[args.backend](args, domain)
     left = time_left(args)
-    if left is not None and args.model and type(planner).__name__ == "RelationalPlanner":
-        return _plan_raced(args, domain, left)  # grounds the task itself, once
+    if left is not None and args.backend == "local" and args.model and checkpoint_arch(args.model) == "relational":
+        return _plan_raced(args, domain, left)  # loads the model and grounds the task itself, once
     task = (LazyTask if args.backend == "openai" else Task).from_files(domain, args.problem)
-    stream = planner.plan(task)
+    backends = {"openai": _openai_planner, "hf": _hf_planner, "local": model_planner}
+    stream = backends[args.backend](args, domain).plan(task)
     for i, action in enumerate(stream):
         print(ipc_line(i, action), flush=True)
     s = stream.summary

@@ -32,6 +32,7 @@ class BackgroundSearch:
         if "fork" not in multiprocessing.get_all_start_methods():
             raise TeriyakiError("racing a search needs fork (Linux, macOS)")
         self.task, self.name = task, name
+        _preload(name)
         receive, send = multiprocessing.Pipe(duplex=False)
         ctx = multiprocessing.get_context("fork")
         self._process = ctx.Process(target=_child, args=(task, name, state, time_limit, send), daemon=True)
@@ -94,6 +95,13 @@ class BackgroundSearch:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+def _preload(name: str) -> None:
+    """Import what the search imports on its first call here, before the fork, so that the child does not (~10 ms
+    of ff's 17 ms on a tiny task)."""
+    if name == "ff":
+        from . import lazy, postprocess  # noqa: F401, PLC0415
 
 
 def _child(task: Task, name: str, state: int | None, time_limit: float | None, send: Connection) -> None:
