@@ -222,12 +222,30 @@ def _evaluate(cfg: PipelineConfig, test: list[Path], progress: bool) -> list[dic
         plans.parent.mkdir(parents=True, exist_ok=True)
         r = plan_task(cfg.out / DK, cfg.domain, path, plans, time_limit=cfg.eval_time)
         row = {"task": str(path), "kind": kind, "solved": r.solved, "cost": r.cost, "steps": r.steps,
-               "policy_alone": r.greedy, "seconds": round(r.seconds, 3), "first_action_s": r.first_action_s,
+               "policy_alone": policy_alone(cfg.out / DK, cfg.domain, path, cfg.eval_time),
+               "winner": r.winner, "seconds": round(r.seconds, 3), "first_action_s": r.first_action_s,
                "stop_reason": r.stop_reason, "eval_time": cfg.eval_time}
         rows[row["task"]] = row
         with rows_file.open("a") as f:
             f.write(json.dumps(row) + "\n")
     return list(rows.values())
+
+
+def policy_alone(dk: Path, domain_file: Path, task_file: Path, seconds: float) -> bool:
+    """Whether the greedy policy alone (no value search, no fallback) reaches the goal within `seconds`, with a valid
+    plan: what learning achieved, apart from the search raced beside it (on small tasks `ff` is often first, so
+    plan-task's own winner says little about the policy)."""
+    from ..model.relational.numpy_net import load_numpy_relational  # noqa: PLC0415
+    from ..model.relational.planner import RelationalPlanner  # noqa: PLC0415
+    from ..pddl.validate import validate  # noqa: PLC0415
+
+    domain = load_domain(domain_file)
+    task = Task(domain, load_problem(task_file, domain))
+    net, _ = load_numpy_relational(dk)
+    planner = RelationalPlanner(net, fallback=None, search=False, deadline=time.perf_counter() + seconds)
+    stream = planner.plan(task)
+    plan = list(stream)
+    return bool(stream.summary.reached_goal and validate(task, plan).valid)
 
 
 def _distribution(cfg: PipelineConfig, learned: dict, rows: list[dict]) -> dict:
