@@ -10,6 +10,7 @@ is at least the example's (`calibrate`), keeping the walks of the hardest pilot.
 from __future__ import annotations
 
 import statistics
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -20,6 +21,8 @@ from ..planners import PLANNERS, NoPlan, PlannerTimeout
 from ..planners.postprocess import eliminate_redundant
 
 PILOT = 8  # tasks per pilot batch
+EXAMPLE_GOAL_SHARE = 1 / 3  # of the training tasks: the example's own goal from walked initial states
+SOLVABLE_CHECK_S = 1.0  # ff's seconds to show such a task solvable (they are the example's size or a few times it)
 ROUNDS = 3  # doublings of the goal walk at most
 OPTIMAL_SHARE = 0.25  # of the seconds: an optimal plan first, as the teachers do (generated tasks are small)
 
@@ -88,3 +91,28 @@ def distribution(values: list[float]) -> dict | None:
     q = statistics.quantiles(v, n=4) if len(v) > 1 else [v[0]] * 3
     return {"n": len(v), "min": v[0], "q1": round(q[0], 2), "median": round(q[1], 2), "q3": round(q[2], 2),
             "max": v[-1], "mean": round(statistics.fmean(v), 2)}
+
+
+def example_goal_tasks(domain_file: Path, sources: list[tuple[Path, WalkSettings]], n: int, seed: int,
+                       say: Callable[[str], None]) -> list[str]:
+    """About `n` training tasks with the examples' own goals from walked initial states (`WalkGenerator.example_goal`,
+    shared out over `sources`), those that ff shows solvable within `SOLVABLE_CHECK_S`. Why: the walks' own goals
+    rarely ask what the user asks (hanoi's tall tower: generated tasks of median cost 3 against the example's 7), and
+    a policy trained on them failed the user's example (tyreworld) where the search solved it."""
+    domain = load_domain(domain_file)
+    share = [n // len(sources) + (i < n % len(sources)) for i in range(len(sources))]
+    kept, dropped = [], 0
+    for (example, settings), k in zip(sources, share):
+        for text in WalkGenerator(domain_file, example, settings).example_goal(k, seed):
+            try:
+                plan = PLANNERS["ff"](Task(domain, load_problem_text(text, domain)), time_limit=SOLVABLE_CHECK_S).plan
+            except (PlannerTimeout, NoPlan, TeriyakiError):
+                plan = None
+            if plan:
+                kept.append(text)
+            else:
+                dropped += 1
+    if dropped:
+        say(f"{dropped} tasks with the example's goal left out: ff found no plan within {SOLVABLE_CHECK_S:g} s "
+            "(a walk may spend what the goal needs)")
+    return kept

@@ -31,10 +31,10 @@ from tqdm import tqdm
 
 from ..atomic import atomic_write_json, atomic_write_text
 from ..domains.command import CommandGenerator
-from ..domains.walks import WalkSettings, generate_growing
+from ..domains.walks import WalkSettings, generate_growing, goal_kind_factor
 from ..ipc.config import LearnConfig
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
-from .difficulty import calibrate, distribution, object_count, teacher_cost
+from .difficulty import EXAMPLE_GOAL_SHARE, calibrate, distribution, example_goal_tasks, object_count, teacher_cost
 
 MODEL, DK = "model", "learn.dk"
 DEFAULT_SCALES = (1.0, 2.0, 3.0)
@@ -72,7 +72,17 @@ class PipelineConfig:
     def generation_key(self) -> dict:
         keys = ("domain", "examples", "tasks", "held_out", "seed", "init_steps", "goal_steps", "goal_size",
                 "objects", "generator_cmd", "sizes", "calibrate")
-        return {k: _plain(getattr(self, k)) for k in keys} | {"scales": self.resolved_scales()}
+        return {k: _plain(getattr(self, k)) for k in keys} | {"scales": self.resolved_scales(),
+                                                               "example_scales": [self.example_scales(e) for e in
+                                                                                  self.examples]}
+
+    def example_scales(self, example: Path) -> list[float]:
+        """The goal kinds' growth factors for `example` (`WalkSettings.scale`): the scales given, else the ones that
+        give 1, 2 and 3 times its objects (`goal_kind_factor`: more than that where the goal is about a small part of
+        them, at most 6x)."""
+        if self.scales or self.generator_cmd:
+            return self.resolved_scales()
+        return [round(goal_kind_factor(self.domain, example, f), 2) for f in DEFAULT_SCALES]
 
     def resolved_scales(self) -> list[float]:
         """The scales given, else 1, 2 and 3 times the example's goal kinds (issue 43: the generated distribution must
@@ -124,7 +134,7 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
         notes.append(line)
         print(f"teriyaki: {line}", file=sys.stderr)
 
-    calibration = []
+    calibration, extra = [], []
     if cfg.generator_cmd:
         texts = CommandGenerator(cfg.domain, cfg.generator_cmd, cfg.sizes).generate(n, cfg.seed)
     else:  # every (example, scale) its share; each one's tasks are distinct, and across them the objects differ
@@ -138,31 +148,43 @@ def _generate(cfg: PipelineConfig, progress: bool) -> tuple[list[Path], list[Pat
                     say(f"{example}: goal walks of {settings.goal_steps[0]}-{settings.goal_steps[1]} steps, so that "
                         f"generated tasks cost at least its {record['example_cost']:g}")
             walks[example] = settings
-        sources = [(e, f) for e in cfg.examples for f in cfg.resolved_scales()]
+        sources = [(e, replace(walks[e], scale=f)) for e in cfg.examples for f in cfg.example_scales(e)]
+        extra = example_goal_tasks(cfg.domain, sources, round(EXAMPLE_GOAL_SHARE * cfg.tasks), cfg.seed, say)
+        n -= len(extra)
         share = [n // len(sources) + (i < n % len(sources)) for i in range(len(sources))]
-        for (example, scale), k in zip(sources, share):
-            texts += generate_growing(cfg.domain, example, replace(walks[example], scale=scale), k, cfg.seed, say)
+        for (example, settings), k in zip(sources, share):
+            texts += generate_growing(cfg.domain, example, settings, k, cfg.seed, say)
         texts = list(dict.fromkeys(texts))  # two examples alike may give one task twice
         random.Random(cfg.seed).shuffle(texts)  # sizes mixed in both splits
     if not texts:
         raise TeriyakiError(f"{cfg.examples[0]}: no task could be generated")
+    return _write_tasks(cfg, texts, extra, n,
+                        {"settings": key, "calibration": calibration, "notes": notes}, progress)
+
+
+def _write_tasks(cfg: PipelineConfig, texts: list[str], extra: list[str], n: int, record: dict,
+                 progress: bool) -> tuple[list[Path], list[Path]]:
+    """The walks' tasks split into training and held-out tasks, `extra` (not solvable by construction, so never
+    held out) into training; the manifest records both and `record`."""
+    manifest = cfg.out / "tasks" / "manifest.json"
     for split in ("train", "test"):  # tasks of other settings go (simulate --problems reads the whole folder)
         shutil.rmtree(cfg.out / "tasks" / split, ignore_errors=True)
-    width = len(str(n))
+    width = len(str(len(texts) + len(extra)))
     # held-out tasks spread over the walks, in the share asked for where fewer tasks exist than were asked for
-    n_held = min(cfg.held_out, round(len(texts) * cfg.held_out / n)) if len(texts) > 1 else 0
+    n_held = min(cfg.held_out, round(len(texts) * cfg.held_out / max(n, 1))) if len(texts) > 1 else 0
     every = max(1, len(texts) // n_held) if n_held else 0
     held = set(range(every - 1, len(texts), every)[:n_held]) if every else set()
     train, test = [], []
-    for i, text in enumerate(tqdm(texts, desc="generate", disable=not progress, file=sys.stderr)):
+    for i, text in enumerate(tqdm(texts + extra, desc="generate", disable=not progress, file=sys.stderr)):
         split = test if i in held else train
         rel = Path("tasks") / ("test" if i in held else "train") / f"task_{i + 1:0{width}d}.pddl"
         atomic_write_text(cfg.out / rel, text)
         split.append(str(rel))
+    random.Random(cfg.seed).shuffle(train)  # the example's goal among the walks: a teacher cut short loses of both
     domain = load_domain(cfg.domain)
     objects = {rel: len(load_problem(cfg.out / rel, domain).objects) for rel in train + test}
-    atomic_write_json(manifest, {"settings": key, "train": train, "test": test, "objects": objects,
-                                 "calibration": calibration, "notes": notes})
+    atomic_write_json(manifest, {**record, "train": train, "test": test, "objects": objects,
+                                 "example_goal_tasks": len(extra)})
     return [cfg.out / p for p in train], [cfg.out / p for p in test]
 
 

@@ -20,6 +20,7 @@ Tasks are distinct (a canonical hash of their initial state and goal), determini
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import random
 from collections.abc import Callable
@@ -84,13 +85,39 @@ def resized(task: Task, counts: dict[str, int], rng: random.Random) -> ProblemMo
     return replace(problem, objects=objects, init=frozenset(init), functions=functions)
 
 
+MAX_GOAL_KIND_FACTOR = 6.0  # the goal kinds' growth at most, where they are a small part of the objects
+
+
+def goal_kind_factor(domain_file: str | Path, example_file: str | Path, objects: float) -> float:
+    """The `scale` (how many times the kinds the goal is about grow) that gives the example `objects` times its
+    objects, at least `objects` and at most `MAX_GOAL_KIND_FACTOR` times: gripper's goal is about 2 of its 7 objects,
+    so 3x its objects is 8x its balls, capped at 6x (12 balls, 17 objects)."""
+    grows, total = _goal_kind_counts(str(domain_file), str(example_file))
+    if grows == 0 or objects <= 1:
+        return objects
+    return max(objects, min(MAX_GOAL_KIND_FACTOR, (objects * total - (total - grows)) / grows))
+
+
+@functools.lru_cache(maxsize=64)  # asked by every settings key the pipeline writes; each asking grounds the example
+def _goal_kind_counts(domain_file: str, example_file: str) -> tuple[int, int]:
+    domain = load_domain(domain_file)
+    task = Task(domain, load_problem(example_file, domain))
+    return sum(len(v) for v in _goal_kinds(task).values()), len(task.problem.objects)
+
+
 def _goal_kinds(task: Task) -> dict[str, list[str]]:
     """The kinds a task grows in: the narrowest kinds (those holding no other kind) of the objects its goal is
     about, the first arguments of its goal atoms (gripper: balls, not rooms or grippers; logistics: packages;
-    blocksworld: blocks). Measured: scaling every kind of gripper (4 rooms, 4 grippers) taught a worse policy."""
+    blocksworld: blocks), or every declared type where the goal names no object (goldminer: `(holds-gold)`).
+    Measured: scaling every kind of gripper (4 rooms, 4 grippers) taught a worse policy."""
     about = {atom[1] for atom, _ in _goal_literals(task) if len(atom) > 1}
     kinds = _kinds(task)
     leaves = {k: v for k, v in kinds.items() if not any(set(w) < set(v) for w in kinds.values())}
+    if not about & {o for v in leaves.values() for o in v}:  # `(holds-gold)`: the goal names no object, all grow
+        by_type: dict[str, list[str]] = {}
+        for obj, typ in task.problem.objects.items():
+            by_type.setdefault(typ, []).append(obj)
+        return by_type
     return {k: v for k, v in leaves.items() if about & set(v)}
 
 
@@ -247,6 +274,35 @@ class WalkGenerator:
             if made is not None:
                 out.setdefault(*made)
             return made
+
+        try:
+            distinct_texts(n, draw, MAX_TRIES_PER_TASK, str)
+        except TeriyakiError:
+            pass
+        return list(out.values())
+
+    def example_goal(self, n: int, seed: int) -> list[str]:
+        """Up to `n` distinct tasks with the example's own goal (its literals) from initial states a walk of
+        `goal_steps` away from its start: the user's task from elsewhere, as hard as the example's or harder where
+        the walk undoes what its start had. Not solvable by construction where actions cannot be undone (the walk
+        may have spent what the goal needs): the caller checks them (the pipeline keeps those its teacher solves).
+        None at all where the example's goal is more than a conjunction of literals."""
+        literals = _goal_literals(self.task)
+        if len(literals) != len(conjuncts(self.task.problem.goal)):
+            return []
+        out: dict[str, str] = {}
+
+        def draw(k: int, found: int) -> tuple[str, str] | None:
+            rng = random.Random(f"{seed}:example-goal:{k}")
+            start = _walk(self.task, self.task.init, rng.randint(*self.settings.goal_steps), rng)
+            if self.task.is_goal(start):
+                return None
+            init = [i for i in self.fluent if start >> i & 1]
+            key = hashlib.sha256(repr((init, "example goal")).encode()).hexdigest()
+            text = self._head.format(name=f"goal-{found + 1}-{key[:8]}") + _init_and_goal(
+                self.task, [self.task.atoms[i] for i in init], literals)
+            out.setdefault(key, text)
+            return key, text
 
         try:
             distinct_texts(n, draw, MAX_TRIES_PER_TASK, str)
