@@ -323,6 +323,9 @@ def main() -> None:
     ap.add_argument("--rerun", action="store_true", help="rows of an older commit do not count as done")
     args = ap.parse_args()
     domains = [d for d in args.domains.split(",") if d]
+    # Start-up is most of a small task's time: measure it as a user's Python has it, with bytecode caches (a shell that
+    # sets PYTHONDONTWRITEBYTECODE recompiles every module of ours and of Fast Downward's translator at each start)
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     if args.kind == "prepare":
         prepare(args.generators, args.tarski_python)
     elif args.kind in ("learn", "plan", "run"):

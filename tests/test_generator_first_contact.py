@@ -128,3 +128,26 @@ def test_pipeline_on_a_negative_goal_reports_the_generated_distribution(tmp_path
     assert dist["calibration"][0]["rounds"] and isinstance(dist["notes"], list)
     assert "teacher cost 2.0, 2 objects; generated tasks: teacher cost median" in r.stderr
     assert summary["example"]["solved"] == 1
+
+
+def test_tasks_with_the_examples_own_goal_start_elsewhere_and_are_never_held_out(tmp_path: Path) -> None:
+    d, e = _files(tmp_path, GRIPPER, MOSTLY_TRUE)
+    gen = WalkGenerator(d, e, WalkSettings(goal_steps=(3, 20)))
+    texts = gen.example_goal(12, seed=1)
+    assert len(texts) == 12 and len(set(texts)) == 12 and gen.example_goal(12, seed=1) == texts
+    model = load_domain_text(GRIPPER)
+    example = Task(model, load_problem_text(MOSTLY_TRUE, model))
+    tasks = _solvable(tmp_path, GRIPPER, texts, val_checks=2)  # gripper's actions undo each other
+    for task in tasks:
+        assert str(task.problem.goal) == str(example.problem.goal) and task.init != example.init
+    # walking away from the goal: the starts have fewer goal atoms true than the example's three of four
+    assert statistics.mean((t.init & t.goal.pos).bit_count() for t in tasks) < 3
+
+    from teriyaki.byo.pipeline import PipelineConfig, _generate
+
+    cfg = PipelineConfig(d, [e], tmp_path / "out", tasks=30, held_out=6, scales=[1.0])
+    train, test = _generate(cfg, progress=False)
+    manifest = json.loads((tmp_path / "out" / "tasks" / "manifest.json").read_text())
+    assert manifest["example_goal_tasks"] == 10  # a third of the training tasks, each shown solvable by ff
+    assert len(train) == 30 and len(test) == 6
+    assert not any("(problem goal-" in p.read_text() for p in test)  # held out: only tasks solvable by construction

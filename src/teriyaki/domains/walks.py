@@ -283,10 +283,10 @@ class WalkGenerator:
 
     def example_goal(self, n: int, seed: int) -> list[str]:
         """Up to `n` distinct tasks with the example's own goal (its literals) from initial states a walk of
-        `goal_steps` away from its start: the user's task from elsewhere, as hard as the example's or harder where
-        the walk undoes what its start had. Not solvable by construction where actions cannot be undone (the walk
-        may have spent what the goal needs): the caller checks them (the pipeline keeps those its teacher solves).
-        None at all where the example's goal is more than a conjunction of literals."""
+        `goal_steps` away from its start (`_walk_away`: undoing goal literals where it can): the user's task from
+        elsewhere, as hard as the example's or harder. Not solvable by construction where actions cannot be undone
+        (the walk may have spent what the goal needs): the caller checks them (the pipeline keeps those its teacher
+        solves). None at all where the example's goal is more than a conjunction of literals."""
         literals = _goal_literals(self.task)
         if len(literals) != len(conjuncts(self.task.problem.goal)):
             return []
@@ -294,7 +294,7 @@ class WalkGenerator:
 
         def draw(k: int, found: int) -> tuple[str, str] | None:
             rng = random.Random(f"{seed}:example-goal:{k}")
-            start = _walk(self.task, self.task.init, rng.randint(*self.settings.goal_steps), rng)
+            start = _walk_away(self.task, self.task.init, rng.randint(*self.settings.goal_steps), rng)
             if self.task.is_goal(start):
                 return None
             init = [i for i in self.fluent if start >> i & 1]
@@ -403,6 +403,24 @@ def _walk(task: Task, state: int, steps: int, rng: random.Random) -> int:
             break
         new = [t for t in successors if t not in visited]
         state = rng.choice(new or successors)
+        visited.add(state)
+    return state
+
+
+def _walk_away(task: Task, state: int, steps: int, rng: random.Random) -> int:
+    """A walk like `_walk` that moves, among the successors not visited yet, to one with the fewest goal literals
+    true (ties at random): measured on untuned domains, plain walks from the example's start reached states nearer
+    its goal (tsp: the walk visits cities; median teacher cost 1 against the example's 3; tyreworld 13 against 19)."""
+    goal = task.goal
+    visited = {state}
+    for _ in range(steps):
+        successors = [t for _, t in task.successors(state)]
+        if not successors:
+            break
+        fresh = [t for t in successors if t not in visited] or successors
+        true = [(t & goal.pos).bit_count() + (goal.neg & ~t).bit_count() for t in fresh]
+        fewest = min(true)
+        state = rng.choice([t for t, n in zip(fresh, true) if n == fewest])
         visited.add(state)
     return state
 
