@@ -143,13 +143,16 @@ def test_each_later_plan_file_is_valid_and_shorter_and_the_first_comes_as_found(
     def with_detour(self, t):  # noqa: ANN001, ANN202
         stream = found(self, t)
 
-        class Detour(list):
+        class Detour(list):  # sailing away and back leaves the policy's state as it was
             summary = stream.summary
             cancel = stream.cancel
+            state = property(lambda self: stream.state)
+            plan = property(lambda self: list(self))
         return Detour([t.action_index[(away.name, away.args)], t.action_index[(back.name, back.args)], *stream])
 
     monkeypatch.setattr(plan_task_module.RelationalPlanner, "plan", with_detour)
-    r2 = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "detour", time_limit=60, improve_time=0)
+    r2 = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "detour", time_limit=60, improve_time=0,
+                   race=False)  # the detoured policy's plan, not ff's raced beside it
     first, second = read_plan(tmp_path / "detour.1"), read_plan(tmp_path / "detour.2")
     assert r2.removed >= 2 and len(first) == r2.first_steps and len(second) <= len(first) - 2
     assert validate(task, first).valid and validate(task, second).valid and r2.plan_file == tmp_path / "detour.2"
@@ -208,11 +211,17 @@ def test_the_fallback_and_the_restart_take_opposite_landmark_settings(ferry_dk: 
     monkeypatch.setattr(RelationalPlanner, "choose", lambda self, graphs, state, visited: None)  # the policy stalls
     monkeypatch.setattr(RelationalPlanner, "value_search", lambda self, *a, **kw: None)
     r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "plan",
-                  time_limit=30, fallback_landmarks=first)
+                  time_limit=30, fallback_landmarks=first, race=False)
     assert not r.solved
     assert [(landmarks, lm_preferred) for _, landmarks, lm_preferred in seen] == \
         [(first, False), (True, True), (not first, False)]
     assert seen[1][0] is None and seen[2][0] is None  # the restart: from the initial state
+    # Raced (the default): ff runs from the start in the forked rival (its calls are not seen here); a policy that made
+    # no progress gets no search from its last state beside it, and the restarts come only once the rival has none
+    seen.clear()
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "raced",
+                  time_limit=30, fallback_landmarks=first)
+    assert not r.solved and [(landmarks, lm) for _, landmarks, lm in seen] == [(True, True), (not first, False)]
 
 
 @pytest.mark.parametrize(("optimal", "kept"), [(9, 9), (7, 10), (10, 10)])

@@ -114,29 +114,25 @@ def _plan(options: dict, task: Task, plan_file: str | Path, rival: BackgroundSea
     planner.dead_ends, planner.fallback_landmarks = options["dead_ends"], options["fallback_landmarks"]
     if fallback is not None:
         planner.policy_deadline = time.perf_counter() + options["policy_share"] * remaining
+    if rival is not None:  # the stream is the policy alone: what runs after it is decided below, beside the rival
+        planner.search, planner.fallback = False, None
     stream = planner.plan(task)
     if rival is not None:
         rival.on_answer(stream.cancel)
     plan = list(stream)
     s = stream.summary
     stop_reason, error, winner = s.stop_reason, s.error, "policy"
-    if not s.reached_goal and (rival is None or not rival.done()) and time.perf_counter() < deadline:
+    if s.reached_goal:
+        pass
+    elif rival is not None:
+        planner.fallback = fallback
+        plan, error, winner, stop_reason = _beside(planner, task, stream, rival, deadline, fallback)
+    elif time.perf_counter() < deadline:
         # The greedy prefix may have walked into a dead end (spanner: a spanner left behind; childsnack: the
         # wrong bread), where no search from its end can succeed. A plan file need not stream, so search
         # again from the initial state.
-        token = threading.Event()
-        if rival is not None:
-            rival.on_answer(token.set)
-        with cancel_scope(token):
-            plan, error = _from_start(planner, task, deadline, fallback)
+        plan, error = _from_start(planner, task, deadline, fallback)
         stop_reason = "restarted from the initial state"
-    if not (s.reached_goal or (plan and task.is_goal(_end(task, plan)))) and rival is not None:
-        rival.wait(max(0.0, deadline - time.perf_counter()))
-        if rival.plan() is not None:
-            plan, error, winner = rival.plan(), None, "race"
-            stop_reason = f"{fallback} beside the policy found a plan first"
-        elif rival.error and not plan:
-            error = error or rival.error
     verdict = validate(task, [Step(a.name, a.args) for a in plan])
     if not verdict.valid:
         return TaskResult(False, None, None, time.perf_counter() - t0, s.first_action_s, False, stop_reason,
@@ -149,8 +145,9 @@ def _plan(options: dict, task: Task, plan_file: str | Path, rival: BackgroundSea
     result = TaskResult(True, out, len(plan), 0.0, s.first_action_s, s.greedy and winner == "policy", stop_reason,
                         removed=0, first_plan_s=time.perf_counter() - t0, first_steps=len(plan), cost=_cost(plan),
                         winner=winner)
-    shorter, result.removed = _shortened(task, plan, deadline)
-    _keep_if_cheaper(result, shorter, plan_file)
+    if winner != "race":  # the fallback's own plans come without redundant actions (`planners._ff`)
+        shorter, result.removed = _shortened(task, plan, deadline)
+        _keep_if_cheaper(result, shorter, plan_file)
     until = min(deadline, time.perf_counter() + window)
     if rival is not None and winner == "policy" and window > 0:  # the rival is the improvement: ff from the start
         if rival.wait(max(0.0, until - time.perf_counter())) and rival.plan() is not None:
@@ -163,13 +160,37 @@ def _plan(options: dict, task: Task, plan_file: str | Path, rival: BackgroundSea
     return result
 
 
-def _end(task: Task, plan: list[GroundAction]) -> int:
-    state = task.init
-    for a in plan:
-        if not task.is_applicable(state, a):
-            return task.init
-        state = task.apply(state, a)
-    return state
+def _beside(planner: RelationalPlanner, task: Task, stream: object, rival: BackgroundSearch, deadline: float,
+            fallback: str) -> tuple[list[GroundAction], str | None, str, str]:
+    """(plan, error, winner, stop reason) after the policy stopped short of the goal, `rival` (the fallback from the
+    initial state) still running. Where the policy got nearer the goal (fewer goal literals unachieved), the fallback
+    from its last state too, cancelled when the rival has a plan; where it did not, nothing here: a second search
+    beside the rival slows it (hanoi, 11 discs: ff 4.8 s alone, 7.0 s with the value search and ff from the policy's
+    stalled state beside it), and it is the bound a learned planner must keep. If the rival ends with no plan and
+    time is left, the restarts of `_from_start`."""
+    token = threading.Event()
+    rival.on_answer(token.set)
+    error = None
+    if _unachieved(task, stream.state) < _unachieved(task, task.init) and not rival.done():
+        with cancel_scope(token):
+            try:
+                rest = PLANNERS[fallback](task, state=stream.state, time_limit=max(0.1, deadline - time.perf_counter()),
+                                          **planner.search_options(task, fallback)).plan
+                if rest is not None and not token.is_set():
+                    return list(stream.plan) + rest, None, "policy", "the policy, then ff from its last state"
+            except TeriyakiError as e:
+                error = str(e)
+    if rival.wait(max(0.0, deadline - time.perf_counter())) and rival.plan() is not None:
+        return rival.plan(), None, "race", f"{fallback} beside the policy found a plan first"
+    if time.perf_counter() < deadline - 0.5:
+        with cancel_scope(token):
+            plan, error = _from_start(planner, task, deadline, fallback)
+        return plan, error, "policy", "restarted from the initial state"
+    return [], error or rival.error, "policy", "time-limit"
+
+
+def _unachieved(task: Task, state: int) -> int:
+    return (task.goal.pos & ~state).bit_count() + (task.goal.neg & state).bit_count()
 
 
 def _keep_if_cheaper(result: TaskResult, plan: list[GroundAction], plan_file: str | Path) -> None:
