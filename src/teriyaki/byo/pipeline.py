@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from ..atomic import atomic_write_json, atomic_write_text
 from ..domains.command import CommandGenerator
-from ..domains.walks import WalkSettings, generate_growing, goal_kind_factor
+from ..domains.walks import GENERATOR_VERSION, WalkSettings, generate_growing, goal_kind_factor
 from ..ipc.config import LearnConfig
 from ..pddl import Task, TeriyakiError, load_domain, load_problem
 from .difficulty import EXAMPLE_GOAL_SHARE, calibrate, distribution, example_goal_tasks, object_count, teacher_cost
@@ -72,7 +72,8 @@ class PipelineConfig:
     def generation_key(self) -> dict:
         keys = ("domain", "examples", "tasks", "held_out", "seed", "init_steps", "goal_steps", "goal_size",
                 "objects", "generator_cmd", "sizes", "calibrate")
-        return {k: _plain(getattr(self, k)) for k in keys} | {"scales": self.resolved_scales(),
+        return {k: _plain(getattr(self, k)) for k in keys} | {"generator": GENERATOR_VERSION,
+                                                               "scales": self.resolved_scales(),
                                                                "example_scales": [self.example_scales(e) for e in
                                                                                   self.examples]}
 
