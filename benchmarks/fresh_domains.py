@@ -33,6 +33,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from byo_suite import _append  # noqa: E402 (rows with the commit that wrote them)
 from ipc2023 import head_commit, load_results  # noqa: E402
 from pddl_suite import run_child, val_verdict  # noqa: E402
 
@@ -224,14 +225,6 @@ def _summary(text: str, default: dict | None = None) -> dict:
     if default is not None:
         return default
     raise ValueError("no JSON summary in the output")
-
-
-def _append(path: Path, rows: list[dict]) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    commit = head_commit()
-    with open(path, "a") as f:
-        for r in rows:
-            f.write(json.dumps({**r, "commit": commit}) + "\n")
 
 
 # ---------------------------------------------------------------- table
