@@ -247,11 +247,11 @@ def test_a_useless_policy_is_stopped_the_moment_the_raced_ff_has_a_plan(
     from teriyaki.planners import race as race_module
 
     events: list[str] = []
-    read = race_module.BackgroundSearch._read
+    start = race_module.BackgroundSearch.__init__
 
-    def logged_read(self, receive):  # noqa: ANN001, ANN202
-        read(self, receive)
-        events.append("ff answered")
+    def logged_start(self, *a, **kw):  # noqa: ANN001, ANN202
+        start(self, *a, **kw)
+        self.on_answer(lambda: events.append("ff answered"))  # the first callback: it runs before plan-task's
 
     def useless(self, graphs, state, visited):  # noqa: ANN001, ANN202
         time.sleep(0.05)
@@ -271,15 +271,14 @@ def test_a_useless_policy_is_stopped_the_moment_the_raced_ff_has_a_plan(
 
     from_start = plan_task_module._from_start
     monkeypatch.setattr(plan_task_module, "_from_start", lambda *a: (events.append("restart"), from_start(*a))[1])
-    monkeypatch.setattr(race_module.BackgroundSearch, "_read", logged_read)
+    monkeypatch.setattr(race_module.BackgroundSearch, "__init__", logged_start)
     monkeypatch.setattr(plan_task_module.RelationalPlanner, "choose", useless)
     monkeypatch.setattr(plan_task_module.RelationalPlanner, "plan", logged_plan)
     task_file = FERRY / "testing" / "easy" / "p01.pddl"
     r = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "plan", time_limit=120, improve_time=0)
     events.append("plan written")
     assert r.solved and r.winner == "race" and not r.greedy
-    assert events[:3] == ["policy cancelled", "ff answered", "plan written"] or \
-        events[:3] == ["ff answered", "policy cancelled", "plan written"]  # the callback runs in ff's reader
+    assert events == ["ff answered", "policy cancelled", "plan written"]
     assert "restart" not in events  # no search of our own after ff's plan came
     domain = load_domain(FERRY / "domain.pddl")
     assert validate(Task(domain, load_problem(task_file, domain)), read_plan(r.plan_file)).valid

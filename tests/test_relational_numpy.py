@@ -47,7 +47,8 @@ def test_plan_task_never_imports_torch(tmp_path: Path) -> None:
                         str(tmp_path / "plan"), "--time-limit", "60"], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     lines = [json.loads(x) for x in r.stdout.splitlines() if x.startswith("{")]
-    assert lines[0] == {"torch": False} and lines[1]["solved"] and lines[1]["greedy"]
+    # solved by the policy or by ff raced beside it (which wins a task this small as often as not)
+    assert lines[0] == {"torch": False} and lines[1]["solved"] and lines[1]["winner"] in ("policy", "race")
 
 
 def _reference_encode(g, state: int) -> list:
