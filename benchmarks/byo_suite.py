@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import statistics
 import sys
 import tempfile
@@ -35,6 +36,7 @@ DOMAINS = ["gripper", "zenotravel", "driverlog", "depot", "logistics00", "elevat
 LEARN_BUDGET = 900.0  # seconds: the issue's 15 minutes per domain on this CPU
 SPEM_EPISODES = 200  # disturbed episodes per domain (the issue's target)
 TERIYAKI = [sys.executable, "-m", "teriyaki.cli"]
+IPC_LINE = re.compile(r"^\d+(\.\d+)?: \(.*\)\s*$")  # a plan line as `plan` prints it
 
 
 def smallest_task(domain: str) -> tuple[Path, Path]:
@@ -65,7 +67,10 @@ def learn(domain: str) -> dict:
 
 
 def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> list[dict]:
-    """Our plan-task and lama-first (with `ours_only`: ours alone, lama-first's rows stand) on one task."""
+    """Our plan-task, the policy alone and lama-first (with `ours_only`: ours and the policy, lama-first's rows
+    stand) on one task. The policy alone is measured on its own (`plan --no-fallback --no-search`: greedy, masked,
+    no search, no fallback): plan-task races `ff` beside the policy, so which of them planned first says nothing of
+    what the policy can do (ff wins the small tasks)."""
     dom = domain_file(problem.parent, problem)
     dk = MODELS / domain / "learn.dk"
     rows = []
@@ -78,9 +83,11 @@ def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> l
                          "--time-limit", str(limit)],
             "lama": [sys.executable, str(fast_downward_driver()), "--alias", "lama-first", "--plan-file",
                      str(work / "lama.plan"), str(dom), str(problem)],
+            "policy": [*TERIYAKI, "plan", str(dom), str(problem), "--model", str(MODELS / domain / "model"),
+                       "--no-fallback", "--no-search", "--json"],
         }
         for planner, cmd in commands.items():
-            if ours_only and planner != "teriyaki":
+            if ours_only and planner == "lama":
                 continue
             code, text, seconds = run_child(cmd, limit)
             row: dict = {"task": f"{domain}/{problem.stem}", "planner": planner, "seconds": round(seconds, 3),
@@ -89,17 +96,22 @@ def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> l
                 last = next((line for line in reversed(text.splitlines()) if line.startswith("{")), "{}")
                 try:
                     info = json.loads(last)
-                    row.update(first_plan_s=info.get("first_plan_s"), policy_alone=info.get("greedy"),
+                    row.update(first_plan_s=info.get("first_plan_s"), winner=info.get("winner"),
                                first_action_s=info.get("first_action_s"))
                 except json.JSONDecodeError:
                     pass
-            plans = sorted(work.glob("ours.*")) if planner == "teriyaki" else [work / "lama.plan"]
+            if planner == "policy" and code == 0:
+                lines = [line for line in text.splitlines() if IPC_LINE.match(line)]
+                if lines:
+                    (work / "policy.plan").write_text("\n".join(lines) + "\n")
+            plans = sorted(work.glob("ours.*")) if planner == "teriyaki" else [work / f"{planner}.plan"]
             plans = [p for p in plans if p.exists() and p.read_text().strip()]
             if plans:
                 best = plans[-1]  # plan-task writes PLAN.2 only when it is cheaper
                 row["solved"] = True
                 row["steps"] = sum(1 for line in best.read_text().splitlines() if "(" in line and ";" not in line)
                 row["val"], row["val_cost"] = val_verdict(dom, problem, best)
+                row["solved"] = row["val"] is not False  # a plan VAL rejects solves nothing
             else:
                 row["error"] = f"timeout ({limit:g} s)" if code is None else \
                     (text.strip().splitlines() or [f"exit {code}"])[-1][-200:]
@@ -159,7 +171,7 @@ def table() -> str:
     learned = {r["domain"]: r for r in load_results(OUT / "learn.jsonl", key=("domain",), newest=True)}
     simulated = {r["domain"]: r for r in load_results(OUT / "spem.jsonl", key=("domain",), newest=True)}
     rows = load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
-    lines = ["| domain | example | learn (s) | tasks | ours solved | lama solved | ours policy alone | "
+    lines = ["| domain | example | learn (s) | tasks | ours solved | lama solved | policy alone | "
              "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected | SPEM: episodes, reached, "
              "inapplicable | commits (learn; plans; SPEM) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -183,10 +195,20 @@ def table() -> str:
         lines.append(f"| {d} | {lr.get('example', '')} | {lr.get('learning_seconds', lr.get('error', ''))} | "
                      f"{len(names)} | {sum(o.get('solved', False) for o in ours)} | "
                      f"{sum(la.get('solved', False) for la in lama)} | "
-                     f"{sum(bool(o.get('policy_alone')) for o in ours if o.get('solved'))} | {cheaper}/{len(both)} | "
+                     f"{_policy_alone(by, names)} | {cheaper}/{len(both)} | "
                      f"{_median(first_o)} / {_median(first_l)} | {rejected} | {spem_cell} | {lr.get('commit', '')}; "
                      f"{', '.join(sorted({r.get('commit') or '?' for r in mine}))}; {sp.get('commit', '-')} |")
     return "\n".join(lines) + "\n"
+
+
+def _policy_alone(by: dict, names: list[str]) -> str:
+    """Tasks the policy alone planned (its own rows); rows of before the policy was measured on its own said whether
+    plan-task's first plan was the policy's, marked `*`."""
+    own = [by[(t, "policy")] for t in names if (t, "policy") in by]
+    if own:
+        return f"{sum(r.get('solved', False) for r in own)}/{len(own)}"
+    ours = [by.get((t, "teriyaki"), {}) for t in names]
+    return f"{sum(bool(o.get('policy_alone')) for o in ours if o.get('solved'))}*"
 
 
 def _median(xs: list[float]) -> str:
@@ -199,7 +221,8 @@ def main() -> None:
     ap.add_argument("--domains", default=",".join(DOMAINS))
     ap.add_argument("--limit", type=float, default=60.0)
     ap.add_argument("--rerun", action="store_true", help="re-run what rows of another commit measured")
-    ap.add_argument("--ours-only", action="store_true", help="plan: run plan-task alone (lama-first's rows stand)")
+    ap.add_argument("--ours-only", action="store_true",
+                    help="plan: run plan-task and the policy alone (lama-first's rows stand)")
     ap.add_argument("--fast-replan", action="store_true", help="spem: replan with the policy, then ff (see spem)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -218,7 +241,7 @@ def main() -> None:
         return
     done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
             if (not args.rerun or r.get("commit") == head_commit()) and (not args.ours_only or
-                                                                         r["planner"] == "teriyaki")}
+                                                                         r["planner"] != "lama")}
     for d in domains:
         if not (MODELS / d / "learn.dk").exists():
             print(f"{d}: no model in {MODELS / d} (run the learn step first)", file=sys.stderr)
