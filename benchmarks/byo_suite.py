@@ -66,7 +66,7 @@ def learn(domain: str) -> dict:
     return row
 
 
-def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> list[dict]:
+def plan(domain: str, problem: Path, limit: float, ours_only: bool = False, only: set[str] | None = None) -> list[dict]:
     """Our plan-task, the policy alone and lama-first (with `ours_only`: ours and the policy, lama-first's rows
     stand) on one task. The policy alone is measured on its own (`plan --no-fallback --no-search`: greedy, masked,
     no search, no fallback): plan-task races `ff` beside the policy, so which of them planned first says nothing of
@@ -87,7 +87,7 @@ def plan(domain: str, problem: Path, limit: float, ours_only: bool = False) -> l
                        "--no-fallback", "--no-search", "--json"],
         }
         for planner, cmd in commands.items():
-            if ours_only and planner == "lama":
+            if (ours_only and planner == "lama") or (only and planner not in only):
                 continue
             code, text, seconds = run_child(cmd, limit)
             row: dict = {"task": f"{domain}/{problem.stem}", "planner": planner, "seconds": round(seconds, 3),
@@ -223,6 +223,7 @@ def main() -> None:
     ap.add_argument("--rerun", action="store_true", help="re-run what rows of another commit measured")
     ap.add_argument("--ours-only", action="store_true",
                     help="plan: run plan-task and the policy alone (lama-first's rows stand)")
+    ap.add_argument("--only", help="plan: these planners alone (teriyaki, policy, lama), the others' rows stand")
     ap.add_argument("--fast-replan", action="store_true", help="spem: replan with the policy, then ff (see spem)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -239,16 +240,18 @@ def main() -> None:
         _per_domain("spem", domains, args.rerun, lambda d: spem(d, fast_replan=args.fast_replan),
                     ready=lambda d: (MODELS / d / "model").exists())
         return
+    only = set(args.only.split(",")) if args.only else None
     done = {r["task"] for r in load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
             if (not args.rerun or r.get("commit") == head_commit()) and (not args.ours_only or
-                                                                         r["planner"] != "lama")}
+                                                                         r["planner"] != "lama")
+            and (not only or r["planner"] in only)}
     for d in domains:
         if not (MODELS / d / "learn.dk").exists():
             print(f"{d}: no model in {MODELS / d} (run the learn step first)", file=sys.stderr)
             continue
         for name, problem, _ in tasks(1, [d]):
             if name not in done:
-                rows = plan(d, problem, args.limit, args.ours_only)
+                rows = plan(d, problem, args.limit, args.ours_only, only)
                 _append(OUT / "plan.jsonl", rows)
                 print(name, " ".join(f"{r['planner']}={r['seconds'] if r['solved'] else 'no'}" for r in rows),
                       file=sys.stderr, flush=True)

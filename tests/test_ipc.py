@@ -224,6 +224,42 @@ def test_the_fallback_and_the_restart_take_opposite_landmark_settings(ferry_dk: 
     assert not r.solved and [(landmarks, lm) for _, landmarks, lm in seen] == [(True, True), (not first, False)]
 
 
+def test_beside_the_rival_the_other_halves_of_the_portfolio_run_where_the_policy_got_nearer(
+        ferry_dk: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Raced, a policy that got nearer the goal is followed here by ff from its last state (with
+    `fallback_landmarks`), then by ff from the initial state with the landmark count's preferred operators: the halves
+    of the portfolio the rival (ff's default, from the start) is not (depot p12 / p14 need the second); the restarts
+    come only once the rival has no plan."""
+    from teriyaki.model.relational import RelationalPlanner
+    from teriyaki.planners.base import SearchResult
+
+    seen = []
+
+    def ff(task: Task, state: int | None = None, time_limit: float | None = None, **options: object) -> SearchResult:
+        if state is None and not options:  # the rival, in its forked child: slow, and no plan
+            time.sleep(2.0)
+        seen.append((state, options.get("landmarks"), options.get("lm_preferred", False)))
+        return SearchResult(None)
+
+    steps = []
+
+    def one_step(self, graphs, state, visited):  # noqa: ANN001, ANN202
+        steps.append(state)
+        return next(a for a in graphs.task.applicable_actions(state) if a.name == "sail") if len(steps) == 1 else None
+
+    monkeypatch.setitem(plan_task_module.PLANNERS, "ff", ff)
+    monkeypatch.setattr(RelationalPlanner, "choose", one_step)
+    monkeypatch.setattr(RelationalPlanner, "value_search", lambda self, *a, **kw: None)
+    monkeypatch.setattr(plan_task_module, "_unachieved", lambda task, state: int(state == task.init))  # nearer
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", FERRY / "testing" / "easy" / "p01.pddl", tmp_path / "plan",
+                  time_limit=30, fallback_landmarks=False)
+    assert not r.solved
+    init = steps[0]
+    assert [(s == init, lm, pref) for s, lm, pref in seen] == \
+        [(False, False, False), (True, True, True), (False, True, True), (False, True, False)]
+    assert seen[2][0] is None and seen[3][0] is None  # the restarts, after the rival's answer: from the start
+
+
 @pytest.mark.parametrize(("optimal", "kept"), [(9, 9), (7, 10), (10, 10)])
 def test_satisficing_labels_go_where_most_are_optimal(optimal: int, kept: int) -> None:
     """With 80 % or more of the solved tasks labelled optimally (bfs), the ff- and lama-first-taught ones are left

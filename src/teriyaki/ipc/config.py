@@ -47,3 +47,7 @@ FALLBACK_LANDMARKS = False
 # their own, for this share of its time (depot p06 / p12 / p14: 1,544 / 665 / 178 expansions, no plan in 30 s without;
 # blocksworld medium p01: 18,414 expansions instead of 2,166, so not for all of it)
 RESTART_LM_PREFERRED = 0.25
+# With the race, ff from where the policy stopped gets this share of the time left, then ff from the initial state with
+# the landmark count's preferred operators the rest (plan_task._portfolio: the restart never came, as the rival runs
+# to the limit; depot lost p06, p12, p14 and p20 of 22)
+BESIDE_FIRST_SHARE = 0.5

@@ -30,6 +30,7 @@ from ..planners.compiled_ff import make_ff
 from ..planners.postprocess import eliminate_redundant
 from ..planners.race import BackgroundSearch
 from .config import (
+    BESIDE_FIRST_SHARE,
     DEAD_ENDS,
     FALLBACK_LANDMARKS,
     IMPROVE_TIME,
@@ -163,23 +164,28 @@ def _plan(options: dict, task: Task, plan_file: str | Path, rival: BackgroundSea
 def _beside(planner: RelationalPlanner, task: Task, stream: object, rival: BackgroundSearch, deadline: float,
             fallback: str) -> tuple[list[GroundAction], str | None, str, str]:
     """(plan, error, winner, stop reason) after the policy stopped short of the goal, `rival` (the fallback from the
-    initial state) still running. Where the policy got nearer the goal (fewer goal literals unachieved), the fallback
-    from its last state too, cancelled when the rival has a plan; where it did not, nothing here: a second search
-    beside the rival slows it (hanoi, 11 discs: ff 4.8 s alone, 7.0 s with the value search and ff from the policy's
-    stalled state beside it), and it is the bound a learned planner must keep. If the rival ends with no plan and
-    time is left, the restarts of `_from_start`."""
+    initial state) still running. Where the policy got nearer the goal (fewer goal literals unachieved), the other
+    halves of the portfolio (`_portfolio`), cancelled when the rival has a plan; where it did not, nothing here: a
+    second search beside the rival slows it (hanoi, 11 discs: ff 4.8 s alone, 7.0 s with the value search and ff
+    from the policy's stalled state beside it), and it is the bound a learned planner must keep. If the rival ends
+    with no plan and time is left, the restarts of `_from_start`."""
     token = threading.Event()
     rival.on_answer(token.set)
     error = None
     if _unachieved(task, stream.state) < _unachieved(task, task.init) and not rival.done():
-        with cancel_scope(token):
-            try:
-                rest = PLANNERS[fallback](task, state=stream.state, time_limit=max(0.1, deadline - time.perf_counter()),
-                                          **planner.search_options(task, fallback)).plan
-                if rest is not None and not token.is_set():
-                    return list(stream.plan) + rest, None, "policy", "the policy, then ff from its last state"
-            except TeriyakiError as e:
-                error = str(e)
+        for state, options, share in _portfolio(planner, task, stream.state, fallback):
+            with cancel_scope(token):
+                try:
+                    left = deadline - time.perf_counter()
+                    rest = PLANNERS[fallback](task, state=state, time_limit=max(0.1, share * left), **options).plan
+                    if rest is not None and not token.is_set():
+                        if state == stream.state:
+                            return list(stream.plan) + rest, None, "policy", "the policy, then ff from its last state"
+                        return rest, None, "policy", "ff with the landmarks' preferred operators from the start"
+                except TeriyakiError as e:
+                    error = str(e)
+            if token.is_set() or time.perf_counter() >= deadline:
+                break
     if rival.wait(max(0.0, deadline - time.perf_counter())) and rival.plan() is not None:
         return rival.plan(), None, "race", f"{fallback} beside the policy found a plan first"
     if time.perf_counter() < deadline - 0.5:
@@ -187,6 +193,19 @@ def _beside(planner: RelationalPlanner, task: Task, stream: object, rival: Backg
             plan, error = _from_start(planner, task, deadline, fallback)
         return plan, error, "policy", "restarted from the initial state"
     return [], error or rival.error, "policy", "time-limit"
+
+
+def _portfolio(planner: RelationalPlanner, task: Task, state: int,
+               fallback: str) -> list[tuple[int, dict, float]]:
+    """(start state, options, share of the time left) of the searches run here, one after the other, beside the rival
+    (ff from the initial state with lama-first's landmark queues): the halves of the portfolio it is not. ff from the
+    policy's last state without the landmark queues (FALLBACK_LANDMARKS; sokoban medium p01: 3.7 s, no plan in 40 s
+    with them), then ff from the initial state with the landmark count's preferred operators (depot p12 / p14: 1.5 /
+    0.8 s alone; no plan in 60 s by ff's default, which the rival runs). Before the race these were the restart's."""
+    runs = [(state, planner.search_options(task, fallback), BESIDE_FIRST_SHARE)]
+    if fallback == "ff":
+        runs.append((task.init, {"landmarks": True, "lm_preferred": True}, 1.0))
+    return runs
 
 
 def _unachieved(task: Task, state: int) -> int:
