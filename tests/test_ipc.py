@@ -260,6 +260,48 @@ def test_beside_the_rival_the_other_halves_of_the_portfolio_run_where_the_policy
     assert seen[2][0] is None and seen[3][0] is None  # the restarts, after the rival's answer: from the start
 
 
+def test_where_the_rival_planned_first_the_policy_alone_is_the_improvement(
+        ferry_dk: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The raced ff's plan is written first where it comes first; then, in the improvement window, the policy alone
+    plans from the start, and its plan is the next PLAN.N where it costs less (as ff's is where the policy won)."""
+    from teriyaki.model.relational import RelationalPlanner
+    from teriyaki.planners import PLANNERS
+    from teriyaki.planners.base import SearchResult
+
+    task_file = FERRY / "testing" / "easy" / "p01.pddl"
+    domain = load_domain(FERRY / "domain.pddl")
+    task = Task(domain, load_problem(task_file, domain))
+    best = PLANNERS["bfs"](task, time_limit=60).plan
+    there = next(a for a in task.applicable_actions(task.init) if a.name == "sail")
+    back = task.find_action("sail", (there.args[1], there.args[0]))
+    detour = [there, back, *best]  # valid, two steps longer
+    plan_of = {}
+    state = task.init
+    for a in best:
+        plan_of[state] = a.name, tuple(a.args)
+        state = task.apply(state, a)
+    runs = []
+
+    def ff(task: Task, state: int | None = None, time_limit: float | None = None, **options: object) -> SearchResult:
+        return SearchResult([task.find_action(a.name, tuple(a.args)) for a in detour])  # the rival's, at once
+
+    def scripted(self, graphs, state, visited):  # noqa: ANN001, ANN202
+        if len(runs) == 1:
+            time.sleep(0.3)  # the first run is slow: the rival wins
+        name, args = plan_of[state]
+        return graphs.task.find_action(name, args)
+
+    found = RelationalPlanner.plan
+    monkeypatch.setattr(RelationalPlanner, "plan", lambda self, t: (runs.append(1), found(self, t))[1])
+    monkeypatch.setitem(plan_task_module.PLANNERS, "ff", ff)
+    monkeypatch.setattr(RelationalPlanner, "choose", scripted)
+    r = plan_task(ferry_dk, FERRY / "domain.pddl", task_file, tmp_path / "plan", time_limit=60, improve_time=0.5)
+    assert r.solved and r.winner == "race" and len(runs) == 2
+    assert len(read_plan(tmp_path / "plan.1")) == len(detour)  # the rival's, as it came
+    assert r.plan_file == tmp_path / "plan.2" and r.steps == len(best)  # the policy's, cheaper
+    assert validate(task, read_plan(r.plan_file)).valid
+
+
 @pytest.mark.parametrize(("optimal", "kept"), [(9, 9), (7, 10), (10, 10)])
 def test_satisficing_labels_go_where_most_are_optimal(optimal: int, kept: int) -> None:
     """With 80 % or more of the solved tasks labelled optimally (bfs), the ff- and lama-first-taught ones are left

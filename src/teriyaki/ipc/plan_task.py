@@ -153,12 +153,31 @@ def _plan(options: dict, task: Task, plan_file: str | Path, rival: BackgroundSea
     if rival is not None and winner == "policy" and window > 0:  # the rival is the improvement: ff from the start
         if rival.wait(max(0.0, until - time.perf_counter())) and rival.plan() is not None:
             _keep_if_cheaper(result, rival.plan(), plan_file)
+    elif rival is not None and winner == "race" and window > 0:  # and the policy is the rival's
+        rival.stop()
+        better = _policy_alone(planner, task, until)
+        if better is not None:
+            _keep_if_cheaper(result, better, plan_file)
     elif rival is None:
         better = _improve(task, fallback, until)
         if better is not None:
             _keep_if_cheaper(result, better, plan_file)
     result.seconds = time.perf_counter() - t0
     return result
+
+
+def _policy_alone(planner: RelationalPlanner, task: Task, until: float) -> list[GroundAction] | None:
+    """The greedy policy alone from the initial state until `until` (no search, no fallback), validated and without
+    its redundant actions; None where it does not reach the goal. Where the rival's plan came first, the policy was
+    cancelled, yet its plans are the cheaper ones where it plans at all (trained on optimal labels: gripper's 20
+    suite tasks, all planned by the policy alone, cost no more than lama-first's; ff's first plans, on none)."""
+    planner.search, planner.fallback = False, None
+    planner.deadline = planner.policy_deadline = until
+    stream = planner.plan(task)
+    plan = list(stream)
+    if not stream.summary.reached_goal or not validate(task, [Step(a.name, a.args) for a in plan]).valid:
+        return None
+    return _shortened(task, plan, until + 1.0)[0]
 
 
 def _beside(planner: RelationalPlanner, task: Task, stream: object, rival: BackgroundSearch, deadline: float,
