@@ -172,8 +172,8 @@ def table() -> str:
     simulated = {r["domain"]: r for r in load_results(OUT / "spem.jsonl", key=("domain",), newest=True)}
     rows = load_results(OUT / "plan.jsonl", key=("task", "planner"), newest=True)
     lines = ["| domain | example | learn (s) | tasks | ours solved | lama solved | policy alone | "
-             "cost ours <= lama | median first plan ours / lama (s) | VAL-rejected | SPEM: episodes, reached, "
-             "inapplicable | commits (learn; plans; SPEM) |",
+             "cost ours <= lama | median first plan ours (from plan-task's start) / lama (whole process), s | "
+             "VAL-rejected | SPEM: episodes, reached, inapplicable | commits (learn; plans; SPEM) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for d in DOMAINS:
         mine = [r for r in rows if r["task"].split("/")[0] == d]
