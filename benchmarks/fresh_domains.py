@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import shlex
 import statistics
 import subprocess
@@ -33,7 +32,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from byo_suite import _append  # noqa: E402 (rows with the commit that wrote them)
+from byo_suite import IPC_LINE, _append  # noqa: E402 (rows with the commit that wrote them; a plan line)
 from ipc2023 import head_commit, load_results  # noqa: E402
 from pddl_suite import run_child, val_verdict  # noqa: E402
 
@@ -170,7 +169,6 @@ def learn(domain: str) -> dict:
 
 
 # ---------------------------------------------------------------- plan
-IPC_LINE = re.compile(r"^\d+(\.\d+)?: \(.*\)\s*$")
 
 
 def plan(domain: str, task: Path, limit: float = LIMIT) -> list[dict]:
